@@ -1,0 +1,1 @@
+"""groundstation: the viser browser ground station. services/ hold state and logic (no viser)."""

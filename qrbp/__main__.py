@@ -1,0 +1,5 @@
+import sys
+
+from qrbp.cli import main
+
+sys.exit(main())

@@ -1,0 +1,120 @@
+"""What paces the loop: the wall clock (real time) or the vehicle's answers (lockstep).
+
+- :class:`WallPacer`: absolute deadlines at the configured rate; flight time is wall time.
+- :class:`LockstepPacer`: the simulated vehicle advances its time only with the commands it
+  receives (``SimVehicleServer(lockstep=True)``), so the runner sends one command and waits for the
+  telemetry of the next step instead of the wall clock; flight time is the vehicle's time. The loop
+  then runs as fast as the vehicle answers and a run is deterministic.
+
+Both return a :class:`Tick` for the same watchdog. Real time: lateness against the wall deadline,
+sample age on the receiving clock. Lockstep: no deadline (lateness 0) and a fresh answer has age 0;
+when the vehicle does not answer within ``timeout_s`` the age is the time waited, so a vehicle that
+stopped answering trips the stale-telemetry checks exactly as in real time.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Protocol
+
+from flight.link.vehicle import Telemetry, Vehicle
+from flight.runner.timing import Clock, DeadlineScheduler
+
+
+@dataclass(frozen=True, slots=True)
+class Tick:
+    """One tick: when it fired, how late, the newest telemetry then and its age (seconds)."""
+
+    now_s: float
+    lateness_s: float
+    telemetry: Telemetry | None
+    sample_age_s: float
+
+
+class Pacer(Protocol):
+    period_s: float
+
+    def wait_next(self) -> Tick: ...
+
+    def flight_time_s(self, tick: Tick, t0: Tick) -> float: ...
+
+    def close(self) -> None: ...
+
+
+class WallPacer:
+    """Real-time pacing on absolute deadlines."""
+
+    def __init__(self, vehicle: Vehicle, rate_hz: float, clock: Clock = time.monotonic):
+        self._vehicle = vehicle
+        self._sched = DeadlineScheduler(rate_hz, clock)
+        self.period_s = self._sched.period_s
+
+    def wait_next(self) -> Tick:
+        now, lateness = self._sched.wait_next()
+        tel = self._vehicle.latest()
+        age = float("inf") if tel is None else now - tel.received_monotonic_s
+        return Tick(now, lateness, tel, age)
+
+    def flight_time_s(self, tick: Tick, t0: Tick) -> float:
+        return tick.now_s - t0.now_s
+
+    def close(self) -> None:
+        pass
+
+
+class LockstepPacer:
+    """Waits for telemetry newer than the last tick's (vehicle time), bounded by ``timeout_s``.
+
+    A sample counts as the next step's once its vehicle time has advanced by at least half a
+    period, so several telemetry messages of one simulated step do not fire several ticks. When
+    nothing arrives within ``timeout_s`` the tick fires with the old sample and the watchdog judges
+    its age.
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        rate_hz: float,
+        timeout_s: float,
+        clock: Clock = time.monotonic,
+    ):
+        self.period_s = 1.0 / rate_hz
+        self._timeout_s = timeout_s
+        self._clock = clock
+        self._cond = threading.Condition()
+        self._latest: Telemetry | None = vehicle.latest()
+        self._last_t_s = float("-inf")
+        self._unsubscribe = vehicle.subscribe(self._on_telemetry)
+
+    def _on_telemetry(self, tel: Telemetry) -> None:
+        with self._cond:
+            self._latest = tel
+            self._cond.notify_all()
+
+    def _fresh(self) -> bool:
+        tel = self._latest
+        return tel is not None and tel.est.t_s >= self._last_t_s + 0.5 * self.period_s
+
+    def wait_next(self) -> Tick:
+        start = self._clock()
+        with self._cond:
+            self._cond.wait_for(self._fresh, timeout=self._timeout_s)
+            tel = self._latest
+            fresh = self._fresh()
+        now = self._clock()
+        if tel is None:
+            return Tick(now, 0.0, None, float("inf"))
+        if fresh:
+            self._last_t_s = tel.est.t_s
+            return Tick(now, 0.0, tel, 0.0)
+        return Tick(now, 0.0, tel, now - start)
+
+    def flight_time_s(self, tick: Tick, t0: Tick) -> float:
+        if tick.telemetry is None or t0.telemetry is None:
+            return 0.0
+        return tick.telemetry.est.t_s - t0.telemetry.est.t_s
+
+    def close(self) -> None:
+        self._unsubscribe()

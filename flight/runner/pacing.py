@@ -38,7 +38,9 @@ class Pacer(Protocol):
 
     def wait_next(self) -> Tick: ...
 
-    def flight_time_s(self, tick: Tick, t0: Tick) -> float: ...
+    def time_s(self, tick: Tick) -> float:
+        """The loop's time base at ``tick``: wall clock (real time) or vehicle time (lockstep)."""
+        ...
 
     def close(self) -> None: ...
 
@@ -57,8 +59,8 @@ class WallPacer:
         age = float("inf") if tel is None else now - tel.received_monotonic_s
         return Tick(now, lateness, tel, age)
 
-    def flight_time_s(self, tick: Tick, t0: Tick) -> float:
-        return tick.now_s - t0.now_s
+    def time_s(self, tick: Tick) -> float:
+        return tick.now_s
 
     def close(self) -> None:
         pass
@@ -111,10 +113,10 @@ class LockstepPacer:
             return Tick(now, 0.0, tel, 0.0)
         return Tick(now, 0.0, tel, now - start)
 
-    def flight_time_s(self, tick: Tick, t0: Tick) -> float:
-        if tick.telemetry is None or t0.telemetry is None:
-            return 0.0
-        return tick.telemetry.est.t_s - t0.telemetry.est.t_s
+    def time_s(self, tick: Tick) -> float:
+        if tick.telemetry is None:
+            return self._last_t_s if self._last_t_s > float("-inf") else 0.0
+        return tick.telemetry.est.t_s
 
     def close(self) -> None:
         self._unsubscribe()

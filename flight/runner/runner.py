@@ -190,6 +190,8 @@ class ControllerRunner:
         self._hold_request = False
         self._land_request = False
         self._t_s = 0.0
+        self._run_t_s = 0.0
+        self._run_t0: float | None = None
         self._last_lateness_s = 0.0
         self._last_tick_end_s = clock()
         self._ticks: list[TickRecord] = []
@@ -345,7 +347,7 @@ class ControllerRunner:
             raise SafetyError(f"runner cannot go from {self._state.value} to {state.value}")
         self._state = state
         self._reason = reason
-        self._log.event(self._t_s, {"state": state.value, "reason": reason})
+        self._log.event(self._run_t_s, "info", f"{state.value}: {reason}")
 
     # ------------------------------------------------------------------ outputs
     def _send(self, u: ActuatorInputs) -> None:
@@ -441,14 +443,10 @@ class ControllerRunner:
             self._reason = text
             ticks = tuple(self._ticks)
         self._log.event(
-            self._t_s,
-            {
-                "state": final.value,
-                "reason": text,
-                "termination": termination.name,
-                "outputs_zeroed": zeroed,
-                "disarmed": disarmed,
-            },
+            self._run_t_s,
+            "info" if termination.success else "error",
+            f"{final.value} ({termination.name}): {text}; outputs zeroed: {zeroed}; "
+            f"disarmed: {disarmed}",
         )
         try:
             self._log.close()
@@ -507,7 +505,7 @@ class ControllerRunner:
         landed_on_request = False
         tick = t0
         while True:
-            t_s = pacer.flight_time_s(tick, t0)
+            t_s = pacer.time_s(tick) - pacer.time_s(t0)
             self._check_requests()
             ref, landed_on_request = self._update_reference(
                 ref, t_s, tick, origin, landed_on_request
@@ -536,8 +534,11 @@ class ControllerRunner:
             self._send(u)
             self._record(
                 TickRecord(
+                    run_t_s=self._run_time(pacer, tick),
                     t_s=t_s,
                     wall_s=tick.now_s,
+                    period_s=pacer.period_s,
+                    late=tick.lateness_s > self.watchdog.overrun_periods * pacer.period_s,
                     lateness_s=tick.lateness_s,
                     compute_s=compute_s,
                     state=self.state.value,
@@ -567,7 +568,7 @@ class ControllerRunner:
             if decision.verdict is Verdict.ABORT:
                 raise _Abort(Termination.WATCHDOG, decision.reason)
             self._send(ActuatorInputs.zero())
-            self._record_preroll(tick, decision.verdict.name, decision.reason)
+            self._record_preroll(pacer, tick, decision.verdict.name, decision.reason)
             k += 1
             if k == n_pre:
                 helper = threading.Thread(
@@ -691,13 +692,22 @@ class ControllerRunner:
             received_s=tick.now_s - tick.sample_age_s,
         )
 
-    def _record_preroll(self, tick: Tick, verdict: str, reason: str) -> None:
+    def _run_time(self, pacer: Pacer, tick: Tick) -> float:
+        base = pacer.time_s(tick)
+        if self._run_t0 is None:
+            self._run_t0 = base
+        return max(0.0, base - self._run_t0)
+
+    def _record_preroll(self, pacer: Pacer, tick: Tick, verdict: str, reason: str) -> None:
         est = tick.telemetry.est if tick.telemetry is not None else None
         pos = np.asarray(est.pos_ned_m, dtype=float) if est is not None else np.zeros(3)
         self._record(
             TickRecord(
+                run_t_s=self._run_time(pacer, tick),
                 t_s=0.0,
                 wall_s=tick.now_s,
+                period_s=pacer.period_s,
+                late=False,
                 lateness_s=tick.lateness_s,
                 compute_s=0.0,
                 state=RunnerState.STARTING.value,
@@ -713,6 +723,7 @@ class ControllerRunner:
         with self._lock:
             self._ticks.append(rec)
             self._t_s = rec.t_s
+            self._run_t_s = rec.run_t_s
             self._last_lateness_s = rec.lateness_s
             self._verdict = rec.verdict
             if rec.reason:

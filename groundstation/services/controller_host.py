@@ -1,0 +1,323 @@
+"""Controller host: the flight procedure behind the control panel, on RUNNER's ControllerRunner.
+
+One flight at a time: ``arm`` (with the confirmation the page asks for) builds the chosen
+controller and gain set, opens the log when recording is on, creates the runner for the selected
+trajectory and runs its checks and its arming; ``start``, ``hold``, ``land`` and ``stop`` go to the
+runner; ``emergency_stop`` blocks the runner's outputs and force-disarms the vehicle directly, so it
+works with or without a runner and even if the runner is stuck. Every tick the runner reports is
+turned into the commanded half of the live plots.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flight.errors import LinkError, QrbpError, SafetyError
+from groundstation.services.connection import VehicleConnection
+from groundstation.services.errors import ActionRefused
+from groundstation.services.notifications import NotificationCenter
+from groundstation.services.recording import RecordingControl
+from groundstation.services.telemetry import N_CH, TelemetryHistory
+from groundstation.services.trajectories import TrajectoryStore
+
+#: Diagnostic keys a controller may use for its attitude commands (roll, pitch, yaw), by priority.
+ATTITUDE_CMD_KEYS = (
+    ("phi_cmd_rad", "theta_cmd_rad", "psi_cmd_rad"),
+    ("roll_cmd_rad", "pitch_cmd_rad", "yaw_cmd_rad"),
+)
+FALLBACK_CONTROLLERS = {"mrac": ("hover", "forward")}
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerChoice:
+    name: str = "mrac"
+    gain_set: str = "hover"
+    adaptation: bool = True
+
+
+@dataclass(frozen=True, slots=True)
+class ArmCheck:
+    """What the arm confirmation shows: whether arming may proceed and why not."""
+
+    ok: bool
+    problems: tuple[str, ...]
+    summary: str
+
+
+@dataclass(frozen=True, slots=True)
+class HostStatus:
+    state: str  # the runner's state, or "NO RUN"
+    t_s: float
+    reason: str
+    trajectory: str
+    controller: str
+    recording: str
+
+
+def controller_options() -> dict[str, tuple[str, ...]]:
+    """Controller names and their gain sets, from CONTROL's package when it says so."""
+    try:
+        control = importlib.import_module("flight.control")
+    except ImportError:
+        return dict(FALLBACK_CONTROLLERS)
+    lister = getattr(control, "controller_options", None)
+    if callable(lister):
+        return {str(k): tuple(v) for k, v in lister().items()}
+    gains_dir = Path(control.__file__).parent / "gains"
+    sets = tuple(sorted(p.stem for p in gains_dir.glob("*.toml")))
+    names = getattr(control, "CONTROLLER_NAMES", ("mrac",))
+    return {str(n): sets or FALLBACK_CONTROLLERS["mrac"] for n in names}
+
+
+def build_controller(choice: ControllerChoice, rate_hz: float) -> Any:
+    from flight.control import build_controller as build  # CONTROL's factory
+
+    return build(
+        name=choice.name, gain_set=choice.gain_set, rate_hz=rate_hz, adaptation=choice.adaptation
+    )
+
+
+class ControllerHost:
+    """Runs flights for the ground station (see the module docstring)."""
+
+    def __init__(
+        self,
+        connection: VehicleConnection,
+        store: TrajectoryStore,
+        history: TelemetryHistory,
+        notices: NotificationCenter,
+        recording: RecordingControl,
+        rate_hz: float = 100.0,
+        controller_factory: Callable[[ControllerChoice, float], Any] = build_controller,
+    ) -> None:
+        self.connection = connection
+        self.store = store
+        self.history = history
+        self.notices = notices
+        self.recording = recording
+        self.rate_hz = rate_hz
+        self._factory = controller_factory
+        self._lock = threading.RLock()
+        self._runner: Any = None
+        self._choice = ControllerChoice()
+        self._trajectory_name = ""
+        self._commanded = np.full(N_CH, np.nan)
+        self._commanded_until_s = -np.inf
+        self.last_command_monotonic_s = float("nan")
+        """When the last control action reached the vehicle (for the click-to-link benchmark)."""
+        connection.add_sample_listener(self._on_sample)
+
+    # ---------------------------------------------------------------- selection
+    def choose(self, choice: ControllerChoice) -> None:
+        with self._lock:
+            if self._runner is not None and not self._runner.state.final:
+                raise ActionRefused(
+                    "a flight is in progress; the controller applies to the next one"
+                )
+            self._choice = choice
+
+    @property
+    def choice(self) -> ControllerChoice:
+        return self._choice
+
+    # ---------------------------------------------------------------- arming
+    def arm_check(self) -> ArmCheck:
+        """Everything the confirmation dialog shows before arming."""
+        problems = []
+        entry = self.store.selected
+        if entry is None:
+            problems.append("no trajectory selected")
+        if not self.connection.connected:
+            problems.append("no vehicle connected")
+        else:
+            h = self.connection.health()
+            if h.armed:
+                problems.append("vehicle is already armed")
+            if not h.prearm_ok:
+                problems.append("vehicle pre-arm checks failing")
+            if h.heartbeat_age_s > 3.0:
+                problems.append(f"no heartbeat for {h.heartbeat_age_s:.1f} s")
+        with self._lock:
+            if self._runner is not None and not self._runner.state.final:
+                problems.append(f"a flight is in progress ({self._runner.state.value})")
+        c = self._choice
+        summary = (
+            f"Arm {self.connection.label} with {c.name}/{c.gain_set}"
+            f"{'' if c.adaptation else ' (adaptation off)'} for "
+            f"{entry.name if entry else '(none)'}"
+            f"{' — ' + entry.summary if entry else ''}; "
+            f"recording {'on' if self.recording.enabled else 'off'}."
+        )
+        return ArmCheck(not problems, tuple(problems), summary)
+
+    def arm(self, confirmed: bool) -> None:
+        """Build controller and runner, check, arm. ``confirmed`` is the user's explicit yes."""
+        if not confirmed:
+            raise SafetyError("arming needs an explicit confirmation")
+        check = self.arm_check()
+        if not check.ok:
+            raise ActionRefused("cannot arm: " + "; ".join(check.problems))
+        from flight.runner import ControllerRunner
+
+        entry = self.store.selected
+        assert entry is not None
+        controller = self._factory(self._choice, self.rate_hz)
+        recorder = self.recording.open(
+            entry.name,
+            metadata={
+                "config": {
+                    "controller": self._choice.name,
+                    "gain_set": self._choice.gain_set,
+                    "adaptation": self._choice.adaptation,
+                    "trajectory": entry.name,
+                    "trajectory_params": entry.params,
+                    "vehicle": self.connection.label,
+                    "rate_hz": self.rate_hz,
+                }
+            },
+            attachments={},
+        )
+        runner = ControllerRunner(
+            self.connection.vehicle,
+            controller,
+            entry.trajectory,
+            recorder=recorder,
+            rate_hz=self.rate_hz,
+            lockstep=self.connection.lockstep,
+        )
+        try:
+            runner.check()
+            runner.arm()
+        except QrbpError:
+            self.recording.close()
+            raise
+        runner.subscribe(self._on_tick)
+        with self._lock:
+            self._runner = runner
+            self._trajectory_name = entry.name
+        self.last_command_monotonic_s = time.monotonic()
+        threading.Thread(target=self._await_end, args=(runner,), daemon=True).start()
+        self.notices.warning("Armed", check.summary)
+
+    # ---------------------------------------------------------------- flight commands
+    def _active(self, action: str) -> Any:
+        with self._lock:
+            runner = self._runner
+        if runner is None or runner.state.final:
+            raise ActionRefused(f"'{action}' refused: no flight armed (arm first)")
+        return runner
+
+    def start(self) -> None:
+        self._active("start").start()
+        self.last_command_monotonic_s = time.monotonic()
+        self.notices.info("Started", f"flying {self._trajectory_name}")
+
+    def hold(self) -> None:
+        self._active("hold").hold()
+        self.last_command_monotonic_s = time.monotonic()
+        self.notices.info("Hold", "holding the current position")
+
+    def land(self) -> None:
+        self._active("land").land()
+        self.last_command_monotonic_s = time.monotonic()
+        self.notices.info("Landing", "descending to the start height, then disarming")
+
+    def stop(self) -> None:
+        self._active("stop").stop("stop requested from the ground station")
+        self.last_command_monotonic_s = time.monotonic()
+        self.notices.warning("Stopped", "outputs zeroed, vehicle disarmed")
+
+    def emergency_stop(self) -> str:
+        """Zero the outputs and force-disarm, with or without a runner. Returns what was done."""
+        done = []
+        with self._lock:
+            runner = self._runner
+        if runner is not None and not runner.state.final:
+            runner.stop("EMERGENCY STOP from the ground station")
+            done.append("runner stopped (outputs zeroed)")
+        if self.connection.connected:
+            try:
+                self.connection.vehicle.disarm(force=True)
+                done.append("vehicle force-disarmed")
+            except (LinkError, OSError) as err:
+                done.append(f"force-disarm failed: {err}")
+        self.last_command_monotonic_s = time.monotonic()
+        text = "; ".join(done) or "nothing to stop (no vehicle connected)"
+        self.notices.error("EMERGENCY STOP", text)
+        return text
+
+    # ---------------------------------------------------------------- status and plots
+    def status(self) -> HostStatus:
+        with self._lock:
+            runner = self._runner
+        c = self._choice
+        rec = self.recording.active_path
+        recording = (
+            f"recording to {rec.name}"
+            if rec
+            else ("on (next flight)" if self.recording.enabled else "off")
+        )
+        if runner is None:
+            return HostStatus("NO RUN", 0.0, "", "", f"{c.name}/{c.gain_set}", recording)
+        s = runner.status()
+        return HostStatus(
+            s.state.value,
+            s.t_s,
+            s.reason,
+            self._trajectory_name,
+            f"{c.name}/{c.gain_set}",
+            recording,
+        )
+
+    @property
+    def runner(self) -> Any:
+        return self._runner
+
+    def _on_tick(self, rec: Any) -> None:
+        """Runner thread: remember the commanded half of the plot rows (keep it short)."""
+        cmd = np.full(N_CH, np.nan)
+        cmd[0:3] = np.asarray(rec.setpoint.pos_ned_m, dtype=float)
+        att = rec.setpoint.attitude_cmd_rad
+        if att is not None:
+            cmd[3:6] = att
+        else:
+            diag = rec.diagnostics
+            for keys in ATTITUDE_CMD_KEYS:
+                if keys[0] in diag or keys[1] in diag:
+                    cmd[3:6] = [diag.get(k, np.nan) for k in keys]
+                    break
+            if np.isnan(cmd[5]):
+                cmd[5] = rec.setpoint.yaw_rad
+        with self._lock:
+            self._commanded = cmd
+            self._commanded_until_s = time.monotonic() + 0.5
+
+    def commanded_now(self) -> np.ndarray | None:
+        with self._lock:
+            if time.monotonic() > self._commanded_until_s:
+                return None
+            return self._commanded.copy()
+
+    def _on_sample(self, t_s: float, measured: np.ndarray) -> None:
+        self.history.append(t_s, measured, self.commanded_now())
+
+    def _await_end(self, runner: Any) -> None:
+        result = runner.wait()
+        path = self.recording.close()
+        if result is None:
+            return
+        saved = f" Log: {path}" if path else ""
+        if result.success:
+            self.notices.success("Flight ended", f"{result.termination.value}.{saved}")
+        else:
+            self.notices.error(
+                "Flight aborted", f"{result.termination.value}: {result.reason}.{saved}"
+            )

@@ -1,0 +1,156 @@
+"""Trajectory store: uploads and built-in profiles, validated, previewed, one selected for flight.
+
+Files go through :func:`flight.trajectory.files.parse_trajectory` (CSV, QGC .plan, laboratory
+JSON); profiles through :func:`flight.trajectory.profiles.get_profile`. Either way the result must
+also pass the flight-area limits here (a file can be well formed and still ask for 300 m), and the
+store keeps the error message for the page when something is refused.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flight.errors import ConfigError
+from flight.trajectory.files import parse_trajectory
+from flight.trajectory.profiles import get_profile, profile_help
+from flight.types import Trajectory
+
+FloatArray = NDArray[np.float64]
+
+MAX_UPLOAD_BYTES = 5 * 1024 * 1024
+
+
+@dataclass(frozen=True)
+class FlightArea:
+    """Limits a trajectory must respect before it may be selected (NED metres from the start)."""
+
+    max_horizontal_m: float = 50.0
+    max_altitude_m: float = 30.0
+    max_below_start_m: float = 0.05
+    max_speed_m_s: float = 10.0
+    max_duration_s: float = 1800.0
+
+
+@dataclass(frozen=True)
+class TrajectoryEntry:
+    """A validated trajectory with its preview and a one-line summary."""
+
+    entry_id: int
+    name: str
+    kind: str  # "file" | "profile"
+    trajectory: Trajectory
+    preview_ned_m: FloatArray  # (n, 3)
+    summary: str
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+def sample_positions(traj: Trajectory, n_points: int) -> tuple[FloatArray, FloatArray]:
+    """Times (n,) and positions (n, 3) evenly over the trajectory, for any ``Trajectory``."""
+    times = np.linspace(0.0, traj.duration_s, max(n_points, 2))
+    positions = getattr(traj, "positions", None)
+    if callable(positions):
+        return times, np.asarray(positions(times), dtype=float)
+    return times, np.array([traj.sample(float(t)).pos_ned_m for t in times], dtype=float)
+
+
+def check_flight_area(traj: Trajectory, name: str, area: FlightArea) -> str:
+    """Raise ConfigError when ``traj`` leaves ``area``; return a one-line summary otherwise."""
+    duration = float(traj.duration_s)
+    if not (math.isfinite(duration) and 0 < duration <= area.max_duration_s):
+        raise ConfigError(
+            f"{name}: duration {duration:g} s; expected 0 < duration <= {area.max_duration_s:g} s"
+        )
+    times, pos = sample_positions(traj, 2000)
+    if not np.all(np.isfinite(pos)):
+        raise ConfigError(f"{name}: trajectory gives non-finite positions")
+    horiz = float(np.max(np.hypot(pos[:, 0], pos[:, 1])))
+    up = float(np.max(-pos[:, 2]))
+    down = float(np.max(pos[:, 2]))
+    speed = float(np.max(np.linalg.norm(np.diff(pos, axis=0), axis=1) / np.diff(times)))
+    checks = [
+        (horiz, area.max_horizontal_m, "horizontal distance", "m"),
+        (up, area.max_altitude_m, "altitude", "m"),
+        (down, area.max_below_start_m, "depth below the start point", "m"),
+        (speed, area.max_speed_m_s, "speed", "m/s"),
+    ]
+    for value, limit, what, unit in checks:
+        if value > limit:
+            raise ConfigError(
+                f"{name}: {what} {value:.2f} {unit} exceeds the flight-area limit {limit:g} {unit}"
+            )
+    return f"{duration:.1f} s, up to {up:.2f} m high, {horiz:.2f} m away, max {speed:.2f} m/s"
+
+
+class TrajectoryStore:
+    """The trajectories of this ground-station session; one may be selected for flight."""
+
+    def __init__(self, area: FlightArea | None = None, preview_points: int = 300) -> None:
+        self.area = area or FlightArea()
+        self._preview_points = preview_points
+        self._lock = threading.Lock()
+        self._entries: dict[int, TrajectoryEntry] = {}
+        self._selected: int | None = None
+        self._ids = itertools.count(1)
+
+    def upload(self, name: str, data: bytes) -> TrajectoryEntry:
+        """Validate an uploaded file and add it (not yet selected). Raises ConfigError."""
+        if not name:
+            raise ConfigError("upload has no file name; expected a .csv, .plan or .json file")
+        if len(data) > MAX_UPLOAD_BYTES:
+            raise ConfigError(
+                f"{name}: {len(data)} bytes; expected at most {MAX_UPLOAD_BYTES} bytes"
+            )
+        traj = parse_trajectory(data, name)
+        return self._add(name, "file", traj, {})
+
+    def add_profile(self, profile: str, **params: Any) -> TrajectoryEntry:
+        """Build a built-in profile (hover, forward, ...) with ``params``. Raises ConfigError."""
+        traj = get_profile(profile, **params)
+        label = profile + "".join(
+            f" {k}={v:g}" if isinstance(v, float) else f" {k}={v}" for k, v in params.items()
+        )
+        return self._add(label, "profile", traj, dict(params))
+
+    def _add(
+        self, name: str, kind: str, traj: Trajectory, params: dict[str, Any]
+    ) -> TrajectoryEntry:
+        summary = check_flight_area(traj, name, self.area)
+        _, preview = sample_positions(traj, self._preview_points)
+        with self._lock:
+            entry = TrajectoryEntry(next(self._ids), name, kind, traj, preview, summary, params)
+            self._entries[entry.entry_id] = entry
+        return entry
+
+    def select(self, entry_id: int) -> TrajectoryEntry:
+        with self._lock:
+            if entry_id not in self._entries:
+                raise ConfigError(
+                    f"no trajectory #{entry_id}; expected one of {sorted(self._entries)}"
+                )
+            self._selected = entry_id
+            return self._entries[entry_id]
+
+    @property
+    def selected(self) -> TrajectoryEntry | None:
+        with self._lock:
+            return None if self._selected is None else self._entries[self._selected]
+
+    def entries(self) -> list[TrajectoryEntry]:
+        with self._lock:
+            return list(self._entries.values())
+
+    def get(self, entry_id: int) -> TrajectoryEntry:
+        with self._lock:
+            return self._entries[entry_id]
+
+    @staticmethod
+    def profiles() -> dict[str, str]:
+        """Built-in profile names and their one-line help."""
+        return profile_help()

@@ -98,6 +98,7 @@ class RunResult:
     outputs_zeroed: bool
     disarmed: bool
     errors: tuple[str, ...] = field(default_factory=tuple)
+    origin_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def success(self) -> bool:
@@ -192,6 +193,7 @@ class ControllerRunner:
         self._t_s = 0.0
         self._run_t_s = 0.0
         self._run_t0: float | None = None
+        self._origin = (0.0, 0.0, 0.0)
         self._last_lateness_s = 0.0
         self._last_tick_end_s = clock()
         self._ticks: list[TickRecord] = []
@@ -319,12 +321,16 @@ class ControllerRunner:
         if self.state is RunnerState.ARMED:
             self._finish_without_loop()
 
-    def stop(self, reason: str = "emergency stop") -> None:
-        """Emergency: outputs to zero at once and disarm (forced), from any state."""
+    def stop(self, reason: str = "emergency stop", interrupted: bool = False) -> None:
+        """Emergency: outputs to zero at once and disarm (forced), from any state.
+
+        ``interrupted`` marks a Ctrl-C (termination INTERRUPTED instead of STOPPED).
+        """
+        how = Termination.INTERRUPTED if interrupted else Termination.STOPPED
         with self._lock:
             if self._state.final:
                 return
-            self._abort_request = _Abort(Termination.STOPPED, reason)
+            self._abort_request = _Abort(how, reason)
             loop_alive = self._thread is not None and self._thread.is_alive()
         self._block_outputs()
         if not loop_alive and self.state is not RunnerState.STARTING:
@@ -464,6 +470,7 @@ class ControllerRunner:
             outputs_zeroed=zeroed,
             disarmed=disarmed,
             errors=tuple(errors),
+            origin_ned_m=self._origin,
         )
         self._done.set()
 
@@ -498,6 +505,7 @@ class ControllerRunner:
         if t0.telemetry is None:
             raise _Abort(Termination.WATCHDOG, "no telemetry at OFFBOARD start")
         origin = np.asarray(t0.telemetry.est.pos_ned_m, dtype=float).copy()
+        self._origin = (float(origin[0]), float(origin[1]), float(origin[2]))
         self._controller.reset(t0.telemetry.est)
         ref = _Reference(_Phase.TRAJECTORY)
         last_u = ActuatorInputs.zero()

@@ -1,0 +1,276 @@
+"""``qrbp fly``: fly a controller along a trajectory over MAVLink (simulated vehicle by default).
+
+The command connects, runs the pre-flight checks, and arms only with ``--arm``; then it streams
+setpoints, switches to OFFBOARD, runs the controller at ``--rate`` from telemetry, lands and
+disarms. Ctrl-C, a lost link or a watchdog abort end in zero outputs and a disarmed vehicle.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from flight.errors import ConfigError, LinkError, SafetyError
+from flight.runner.runner import ControllerRunner, RunResult
+from flight.runner.states import Termination
+from flight.runner.summary import lateness_us, summarize
+from flight.types import FlightController, Trajectory
+
+EPILOG = """\
+examples:
+  qrbp fly --arm                          hover profile on an in-process simulated vehicle
+  qrbp fly --arm --lockstep --json        the same, as fast as the simulator answers; JSON summary
+  qrbp fly --arm --profile forward --out forward.mcap
+  qrbp fly --arm --trajectory path.csv --rate 200
+  qrbp sim &  qrbp fly --connect udpin:0.0.0.0:14540 --arm     a separate simulated vehicle
+  qrbp fly --connect /dev/ttyACM0:921600                        checks only; add --arm to fly
+
+Without --arm the command connects, runs the pre-flight checks and stops: arming is always an
+explicit decision. Exit codes: 0 landed and disarmed; 1 the flight was aborted (outputs zeroed,
+disarmed; the reason is printed); 2 bad input or refused (nothing flown); 130 Ctrl-C.
+"""
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EPILOG
+    parser.add_argument(
+        "--connect",
+        default="sim:",
+        metavar="URL",
+        help="vehicle link: sim: (in-process simulated vehicle, default), udpin:HOST:PORT, "
+        "udpout:HOST:PORT, tcp:HOST:PORT or a serial device",
+    )
+    parser.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink")
+    src = parser.add_mutually_exclusive_group()
+    src.add_argument("--profile", default=None, metavar="NAME", help="built-in profile (hover)")
+    src.add_argument(
+        "--trajectory", type=Path, default=None, metavar="FILE", help="CSV/.plan/JSON trajectory"
+    )
+    parser.add_argument("--controller", default="mrac", help="controller name (default mrac)")
+    parser.add_argument("--gain-set", default="hover", help="gain set (default hover)")
+    parser.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="loop rate")
+    parser.add_argument("--arm", action="store_true", help="arm and fly (explicit, required)")
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="pace the loop by the simulated vehicle (sim: adds lockstep=1 to the URL)",
+    )
+    parser.add_argument("--out", type=Path, default=None, metavar="FILE.mcap", help="flight log")
+    parser.add_argument(
+        "--connect-timeout", type=float, default=10.0, metavar="S", help="link timeout"
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    trajectory, traj_source, attachments = _trajectory(args)
+    controller = build_controller(args.controller, args.gain_set, args.rate)
+    url = _url(args.connect, args.lockstep)
+    vehicle = _open_vehicle(url, args.backend, args.connect_timeout)
+    try:
+        config = _config(args, url, traj_source)
+        recorder = _recorder(args.out, config, attachments)
+        try:
+            runner = ControllerRunner(
+                vehicle, controller, trajectory, recorder, rate_hz=args.rate, lockstep=args.lockstep
+            )
+            runner.check()
+            if not args.arm:
+                raise SafetyError(
+                    "pre-flight checks passed; refusing to arm without --arm "
+                    "(run again with --arm to arm and fly)"
+                )
+            runner.arm()
+            result = _fly_with_progress(runner, trajectory.duration_s, quiet=args.json)
+        finally:
+            if recorder is not None:
+                recorder.close()
+    finally:
+        vehicle.close()
+    summary = result_summary(result)
+    if args.json:
+        print(json.dumps(summary, default=_json_default))
+    else:
+        _print_human(summary, args.out)
+    if result.termination is Termination.INTERRUPTED:
+        return 130
+    return 0 if result.success else 1
+
+
+def result_summary(result: RunResult) -> dict[str, Any]:
+    """The ``qrbp simulate`` keys plus the runner's own (termination, lateness, safety)."""
+    status = "ok" if result.success else "aborted"
+    summary = summarize(result.ticks, status, result.wall_s, result.origin_ned_m)
+    summary.update(
+        termination=result.termination.name,
+        reason=result.reason,
+        outputs_zeroed=result.outputs_zeroed,
+        disarmed=result.disarmed,
+        tick_lateness_us=lateness_us(result.ticks),
+        n_ticks=len(result.ticks),
+    )
+    if result.errors:
+        summary["errors"] = list(result.errors)
+    return summary
+
+
+def _json_default(value: Any) -> Any:
+    raise TypeError(f"not JSON serializable: {value!r}")
+
+
+def _print_human(summary: dict[str, Any], out: Path | None) -> None:
+    rms = summary["rms_m"]
+    tick = summary["tick_lateness_us"]
+    print(f"{summary['termination']}: {summary['reason']}")
+    print(
+        f"flew {summary['sim_s']:.2f} s in {summary['wall_s']:.2f} s wall; rms error "
+        f"x {rms['x']:.3f} y {rms['y']:.3f} z {rms['z']:.3f} m; "
+        f"max |pitch| {summary['max_abs_pitch_deg']:.1f} deg"
+    )
+    print(
+        f"tick lateness p50 {tick['p50']:.0f} us, p99 {tick['p99']:.0f} us; controller "
+        f"p50 {summary['controller_tick_us']['p50']:.0f} us; outputs zeroed: "
+        f"{summary['outputs_zeroed']}, disarmed: {summary['disarmed']}"
+    )
+    if out is not None:
+        print(f"log: {out}")
+
+
+def _fly_with_progress(runner: ControllerRunner, duration_s: float, quiet: bool) -> RunResult:
+    """Run on a background thread; the main thread shows progress and turns Ctrl-C into stop."""
+    from tqdm import tqdm
+
+    runner.start()
+    total = round(duration_s, 1)
+    with tqdm(
+        total=total, unit="s", desc="flying", file=sys.stderr, disable=quiet, leave=False
+    ) as bar:
+        try:
+            while True:
+                result = runner.wait(0.1)
+                bar.n = min(total, round(runner.status().t_s, 1))
+                bar.refresh()
+                if result is not None:
+                    return result
+        except KeyboardInterrupt:
+            runner.stop("interrupted (Ctrl-C)", interrupted=True)
+            result = runner.wait(10.0)
+            if result is None:
+                raise SafetyError("runner did not stop within 10 s after Ctrl-C") from None
+            return result
+
+
+# ---------------------------------------------------------------------------- inputs
+def _trajectory(args: argparse.Namespace) -> tuple[Trajectory, dict[str, Any], dict[str, bytes]]:
+    if args.trajectory is not None:
+        from flight.trajectory.files import load_trajectory
+
+        path: Path = args.trajectory
+        traj = load_trajectory(path)
+        try:
+            data = path.read_bytes()
+        except OSError as err:
+            raise ConfigError(f"{path}: cannot read trajectory: {err}") from err
+        return traj, {"file": str(path)}, {path.name: data}
+    from flight.trajectory.profiles import get_profile
+
+    name = args.profile or "hover"
+    return get_profile(name), {"profile": name}, {}
+
+
+def build_controller(name: str, gain_set: str, rate_hz: float) -> FlightController:
+    """CONTROL's ``flight.control.build_controller``; MODEL's baseline until that exists."""
+    control = importlib.import_module("flight.control")
+    factory = getattr(control, "build_controller", None)
+    if factory is not None:
+        return factory(name=name, gain_set=gain_set, rate_hz=rate_hz)  # type: ignore[no-any-return]
+    try:
+        baseline = importlib.import_module("flight.sim.baseline")
+    except ModuleNotFoundError as err:
+        raise ConfigError(
+            f"controller {name!r}: flight.control.build_controller is not available yet "
+            "and neither is the baseline controller (flight/sim/baseline.py)"
+        ) from err
+    return baseline.build_baseline(rate_hz=rate_hz)  # type: ignore[no-any-return]
+
+
+def _url(connect: str, lockstep: bool) -> str:
+    from flight.link.urls import parse_url
+
+    parsed = parse_url(connect)
+    if lockstep and parsed.scheme == "sim":
+        options = {**parsed.options, "lockstep": "1"}
+        return str(dataclasses.replace(parsed, options=options))
+    return connect
+
+
+def _open_vehicle(url: str, backend: str, timeout_s: float) -> Any:
+    link = importlib.import_module("flight.link")
+    vehicle = link.open_vehicle(url, backend=backend)
+    try:
+        vehicle.connect(timeout_s=timeout_s)
+    except (LinkError, OSError) as err:
+        vehicle.close()
+        raise LinkError(f"{url}: cannot connect to the vehicle: {err}") from err
+    except BaseException:
+        vehicle.close()
+        raise
+    return vehicle
+
+
+def _config(args: argparse.Namespace, url: str, traj_source: dict[str, Any]) -> dict[str, Any]:
+    from flight.runner.runner import LandingConfig, StartConfig
+    from flight.runner.watchdog import WatchdogConfig
+
+    return {
+        "command": "qrbp fly",
+        "connect": url,
+        "backend": args.backend,
+        "trajectory": traj_source,
+        "controller": args.controller,
+        "gain_set": args.gain_set,
+        "rate_hz": args.rate,
+        "lockstep": bool(args.lockstep),
+        "watchdog": dataclasses.asdict(WatchdogConfig()),
+        "landing": dataclasses.asdict(LandingConfig()),
+        "start": dataclasses.asdict(StartConfig()),
+        "started_unix_s": time.time(),
+    }
+
+
+def _calibration() -> tuple[dict[str, Any], dict[str, bytes]]:
+    """The calibration in use (CONTROL's default file) as metadata and attachment."""
+    root = Path(__file__).resolve().parents[2] / "calib_data" / "default.json"
+    if not root.is_file():
+        return {"source": "none (calib_data/default.json not found)"}, {}
+    data = root.read_bytes()
+    try:
+        doc = json.loads(data)
+    except json.JSONDecodeError as err:
+        raise ConfigError(f"{root}: invalid JSON calibration: {err}") from err
+    return {"source": str(root), "content": doc}, {"calibration.json": data}
+
+
+def _recorder(out: Path | None, config: dict[str, Any], attachments: dict[str, bytes]) -> Any:
+    if out is None:
+        return None
+    from flight.log.recorder import Recorder
+
+    calib_meta, calib_files = _calibration()
+    try:
+        return Recorder(
+            out,
+            "flight",
+            {"config": config, "calibration": calib_meta},
+            {**attachments, **calib_files, "config.json": json.dumps(config).encode()},
+        )
+    except OSError as err:
+        raise ConfigError(f"--out {out}: cannot write the flight log: {err}") from err

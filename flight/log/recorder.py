@@ -284,6 +284,7 @@ class Recorder:
             self._file,  # type: ignore[arg-type]
             chunk_size=chunk_bytes,
             compression=CompressionType.ZSTD,
+            enable_data_crcs=True,  # lets readers check the whole data section (DataEnd CRC)
         )
         self._writer.start(profile=MCAP_PROFILE, library=f"qrbp {software_version()}")
         self._channels: dict[str, int] = {}

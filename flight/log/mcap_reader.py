@@ -1,0 +1,527 @@
+"""Read MCAP files (qrbp's own and foreign ones) into a :class:`~flight.log.table.LogTable`.
+
+Two paths:
+
+* **Indexed** (the file has its footer and summary): chunks are located from the chunk indexes,
+  each chunk's CRC is checked, and message payloads are cut out with numpy using the message
+  indexes, so a one-hour 100 Hz flight opens in well under a second. JSON payloads of a channel are
+  parsed in one go by pyarrow's JSON reader (typed from the channel's JSON schema). A CRC mismatch
+  means corruption and raises :class:`~flight.errors.LogFormatError`.
+* **Recovery** (no footer: the writer was killed): a linear, non-seeking read of every complete
+  chunk before the cut; :attr:`LogTable.recovery` says how many messages and bytes it recovered.
+  Nothing recovered -> LogFormatError ("truncated beyond recovery").
+
+Decision: time index ``t_s`` is ``log_time / 1e9`` for qrbp files (the recorder writes time since
+the start of the run); for foreign files it is ``(log_time - first log_time) / 1e9`` because they
+usually carry Unix-epoch times.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import struct
+import zlib
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.json as pajson
+import zstandard
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import (
+    Attachment,
+    Channel,
+    Chunk,
+    Footer,
+    Header,
+    Message,
+    Metadata,
+    Schema,
+)
+from mcap.stream_reader import StreamReader
+
+from flight.errors import LogFormatError
+from flight.log.recorder import MCAP_PROFILE
+from flight.log.table import LazyTopics, LogTable, Recovery, euler_frame
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+_OP_MESSAGE = 0x05
+_MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log_time, publish_time
+
+
+@dataclass
+class _ChannelData:
+    """Payloads of one channel collected over all chunks."""
+
+    topic: str
+    encoding: str
+    schema: Schema | None
+    pieces: list[bytes] = field(default_factory=list)
+    sizes: list[np.ndarray] = field(default_factory=list)
+    times: list[np.ndarray] = field(default_factory=list)
+    count: int = 0
+
+
+# -- chunk handling ------------------------------------------------------------------------------
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "":
+        return bytes(data)
+    if compression == "zstd":
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return bytes(lz4.frame.decompress(data))
+    raise ValueError(f"unsupported chunk compression {compression!r}")
+
+
+def _parse_chunk_at(buf: memoryview, offset: int) -> tuple[str, int, int, memoryview]:
+    """(compression, uncompressed_size, uncompressed_crc, records) of the Chunk record at offset."""
+    if buf[offset] != 0x06:
+        raise ValueError(f"no chunk record at offset {offset}")
+    pos = offset + 1 + 8 + 16
+    size, crc = struct.unpack_from("<QI", buf, pos)
+    pos += 12
+    (clen,) = struct.unpack_from("<I", buf, pos)
+    pos += 4
+    compression = bytes(buf[pos : pos + clen]).decode()
+    pos += clen
+    (rlen,) = struct.unpack_from("<Q", buf, pos)
+    pos += 8
+    if pos + rlen > len(buf):
+        raise ValueError(f"chunk at offset {offset} runs past the end of the file")
+    return compression, size, crc, buf[pos : pos + rlen]
+
+
+def _checked_records(compression: str, size: int, crc: int, data: Any, where: str) -> bytes:
+    records = _decompress(compression, data, size)
+    if crc != 0 and zlib.crc32(records) != crc:
+        raise LogFormatError(f"{where}: chunk CRC mismatch (corrupted bytes)")
+    return records
+
+
+def _extract(records: bytes, offsets: np.ndarray) -> tuple[bytes, np.ndarray]:
+    """Payloads of the message records at ``offsets``, each followed by a newline, and sizes."""
+    arr = np.frombuffer(records, dtype=np.uint8)
+    if offsets.size and (offsets.max() + 9 > arr.size or np.any(arr[offsets] != _OP_MESSAGE)):
+        raise ValueError("message index does not match the chunk records")
+    lens = arr[offsets[:, None] + 1 + np.arange(8)].copy().view("<u8").ravel()
+    starts = offsets + _MSG_HEADER
+    ends = offsets + 9 + lens.astype(np.int64)
+    if ends.size and ends.max() > arr.size:
+        raise ValueError("message runs past the end of its chunk")
+    view = memoryview(records)
+    pieces = [view[a:b] for a, b in zip(starts.tolist(), ends.tolist())]
+    return b"\n".join(pieces) + b"\n", ends - starts
+
+
+# -- the two read paths ----------------------------------------------------------------------
+class _Collector:
+    """Accumulates channel payloads from chunks, whichever path found them."""
+
+    def __init__(self) -> None:
+        self.channels: dict[int, _ChannelData] = {}
+        self.schemas: dict[int, Schema] = {}
+
+    def add_schema(self, schema: Schema) -> None:
+        self.schemas[schema.id] = schema
+
+    def add_channel(self, channel: Channel) -> None:
+        if channel.id not in self.channels:
+            self.channels[channel.id] = _ChannelData(
+                topic=channel.topic,
+                encoding=channel.message_encoding,
+                schema=self.schemas.get(channel.schema_id),
+            )
+
+    def add_messages(self, channel_id: int, records: bytes, offsets: np.ndarray, times: Any):
+        data = self.channels.get(channel_id)
+        if data is None:
+            raise ValueError(f"message on unknown channel id {channel_id}")
+        blob, sizes = _extract(records, offsets)
+        data.pieces.append(blob)
+        data.sizes.append(sizes)
+        data.times.append(np.asarray(times, dtype=np.uint64))
+        data.count += sizes.size
+
+
+def _read_indexed(path: Path, buf: memoryview, collector: _Collector) -> dict[str, Any]:
+    reader = make_reader(io.BytesIO(buf))  # type: ignore[arg-type]
+    summary = reader.get_summary()
+    if summary is None:
+        raise ValueError("no summary section")
+    for schema in summary.schemas.values():
+        collector.add_schema(schema)
+    for channel in summary.channels.values():
+        collector.add_channel(channel)
+    for index in summary.chunk_indexes:
+        where = f"{path}: chunk at byte {index.chunk_start_offset}"
+        compression, size, crc, data = _parse_chunk_at(buf, index.chunk_start_offset)
+        records = _checked_records(compression, size, crc, data, where)
+        for channel_id, mi_offset in index.message_index_offsets.items():
+            (n_bytes,) = struct.unpack_from("<I", buf, mi_offset + 1 + 8 + 2)
+            pairs = np.frombuffer(buf, dtype="<u8", count=n_bytes // 8, offset=mi_offset + 15)
+            pairs = pairs.reshape(-1, 2)
+            if len(pairs):
+                collector.add_messages(
+                    channel_id, records, pairs[:, 1].astype(np.int64), pairs[:, 0]
+                )
+    meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    atts = {a.name: a.data for a in reader.iter_attachments()}
+    header = reader.get_header()
+    return {"profile": header.profile, "library": header.library, "meta": meta, "atts": atts}
+
+
+def _read_linear(buf: memoryview, collector: _Collector) -> tuple[dict[str, Any], int, str]:
+    """Linear read of everything before the cut; returns (info, bytes used, reason it stopped)."""
+    stream = io.BytesIO(buf)
+    reader = StreamReader(stream, emit_chunks=True, validate_crcs=False)
+    info: dict[str, Any] = {"profile": "", "library": "", "meta": {}, "atts": {}}
+    used, stopped = 0, ""
+    try:
+        for record in reader.records:
+            if isinstance(record, Schema):
+                collector.add_schema(record)
+            elif isinstance(record, Channel):
+                collector.add_channel(record)
+            elif isinstance(record, Chunk):
+                _add_chunk_linear(record, collector)
+            elif isinstance(record, Metadata):
+                info["meta"][record.name] = dict(record.metadata)
+            elif isinstance(record, Message):
+                _add_loose_message(record, collector)
+            elif isinstance(record, Attachment):
+                info["atts"][record.name] = record.data
+            elif isinstance(record, Header):
+                info["profile"] = record.profile
+                info["library"] = record.library
+            elif isinstance(record, Footer):
+                break
+            used = stream.tell()
+    except LogFormatError:
+        raise
+    except (McapError, ValueError, struct.error, EOFError, zstandard.ZstdError) as err:
+        stopped = f"stopped at byte {used}: {type(err).__name__}"
+    return info, used, stopped
+
+
+def _add_chunk_linear(chunk: Chunk, collector: _Collector) -> None:
+    records = _checked_records(
+        chunk.compression, chunk.uncompressed_size, chunk.uncompressed_crc, chunk.data, "chunk"
+    )
+    by_channel: dict[int, list[tuple[int, int]]] = defaultdict(list)
+    pos, end = 0, len(records)
+    while pos + 9 <= end:
+        op, length = struct.unpack_from("<BQ", records, pos)
+        if op == _OP_MESSAGE:
+            channel_id, _seq, log_time = struct.unpack_from("<HIQ", records, pos + 9)
+            by_channel[channel_id].append((log_time, pos))
+        elif op == 0x03:  # schema
+            collector.add_schema(_parse_schema(records, pos))
+        elif op == 0x04:
+            collector.add_channel(_parse_channel(records, pos))
+        pos += 9 + length
+    for channel_id, items in by_channel.items():
+        arr = np.array(items, dtype=np.int64)
+        collector.add_messages(channel_id, records, arr[:, 1], arr[:, 0])
+
+
+def _read_str(data: bytes, pos: int) -> tuple[str, int]:
+    (n,) = struct.unpack_from("<I", data, pos)
+    return data[pos + 4 : pos + 4 + n].decode(), pos + 4 + n
+
+
+def _parse_schema(records: bytes, pos: int) -> Schema:
+    (sid,) = struct.unpack_from("<H", records, pos + 9)
+    name, p = _read_str(records, pos + 11)
+    encoding, p = _read_str(records, p)
+    (n,) = struct.unpack_from("<I", records, p)
+    return Schema(id=sid, name=name, encoding=encoding, data=records[p + 4 : p + 4 + n])
+
+
+def _parse_channel(records: bytes, pos: int) -> Channel:
+    cid, sid = struct.unpack_from("<HH", records, pos + 9)
+    topic, p = _read_str(records, pos + 13)
+    encoding, p = _read_str(records, p)
+    return Channel(id=cid, schema_id=sid, topic=topic, message_encoding=encoding, metadata={})
+
+
+def _add_loose_message(msg: Message, collector: _Collector) -> None:
+    """A message outside chunks (unchunked files): framed like a chunk record."""
+    body = struct.pack("<HIQQ", msg.channel_id, msg.sequence, msg.log_time, msg.publish_time)
+    record = struct.pack("<BQ", _OP_MESSAGE, len(body) + len(msg.data)) + body + msg.data
+    collector.add_messages(msg.channel_id, record, np.array([0]), [msg.log_time])
+
+
+# -- payloads -> DataFrames ------------------------------------------------------------------
+def _arrow_type(schema: dict[str, Any]) -> pa.DataType | None:
+    kind = schema.get("type")
+    kinds = set(kind) if isinstance(kind, list) else {kind}
+    kinds.discard("null")
+    if kinds == {"number"}:
+        return pa.float64()
+    if kinds == {"integer"}:
+        return pa.int64()
+    if kinds == {"boolean"}:
+        return pa.bool_()
+    if kinds == {"string"}:
+        return pa.string()
+    if kinds == {"array"}:
+        item = _arrow_type(schema.get("items", {}))
+        return pa.list_(item) if item is not None else None
+    if kinds == {"object"} and "properties" in schema:
+        fields = [(k, _arrow_type(v)) for k, v in schema["properties"].items()]
+        if any(t is None for _k, t in fields):
+            return None
+        return pa.struct(fields)
+    return None
+
+
+def _explicit_schema(data: _ChannelData) -> pa.Schema | None:
+    if data.schema is None or data.schema.encoding != "jsonschema":
+        return None
+    try:
+        struct_type = _arrow_type(json.loads(data.schema.data))
+    except (ValueError, TypeError):
+        return None
+    if not isinstance(struct_type, pa.StructType):
+        return None
+    return pa.schema([struct_type.field(i) for i in range(struct_type.num_fields)])
+
+
+def _table_to_frame(table: pa.Table, index: pd.Index) -> pd.DataFrame:
+    table = table.flatten()
+    while any(pa.types.is_struct(f.type) for f in table.schema):
+        table = table.flatten()
+    cols: dict[str, Any] = {}
+    for name in table.column_names:
+        col = table.column(name)
+        if pa.types.is_list(col.type):
+            lengths = pa.compute.list_value_length(col).to_numpy(zero_copy_only=False)
+            width = int(lengths.max()) if len(lengths) else 0
+            if len(lengths) and np.all(lengths == width):
+                flat = np.concatenate(
+                    [c.flatten().to_numpy(zero_copy_only=False) for c in col.chunks]
+                ).astype(float)
+                mat = flat.reshape(len(index), width)
+                for i in range(width):
+                    cols[f"{name}[{i}]"] = mat[:, i]
+                continue
+        cols[name] = col.to_numpy(zero_copy_only=False)
+    frame = pd.DataFrame(cols, index=index)
+    return frame.drop(columns=["t_s"], errors="ignore")
+
+
+def _numeric_columns(data: _ChannelData, first_line: bytes) -> list[str] | None:
+    """Column names if every field of the channel is a number or list of numbers, else None."""
+    if data.schema is None or data.schema.encoding != "jsonschema":
+        return None
+    try:
+        props = json.loads(data.schema.data)["properties"]
+        first = json.loads(first_line)
+    except (ValueError, KeyError, TypeError):
+        return None
+    if list(first) != list(props):
+        return None
+    names = []
+    for key, value in first.items():
+        arrow = _arrow_type(props[key])
+        if arrow == pa.float64() and not isinstance(value, list):
+            names.append(key)
+        elif arrow == pa.list_(pa.float64()) and isinstance(value, list):
+            names.extend(f"{key}[{i}]" for i in range(len(value)))
+        else:
+            return None
+    return names
+
+
+def _numeric_frame(blob: bytes, names: list[str], index: pd.Index) -> pd.DataFrame | None:
+    """Fast path for qrbp's numeric channels (fixed key order, guaranteed by the recorder).
+
+    Keys are the odd pieces between double quotes (no string values in these channels); once
+    removed together with the JSON punctuation, each message is one CSV row of numbers, which
+    pyarrow's CSV reader parses exactly (strtod) and in parallel.
+    """
+    text = b"".join(blob.split(b'"')[0::2]).translate(None, b"{}[]:")
+    try:
+        table = pacsv.read_csv(
+            io.BytesIO(text),
+            read_options=pacsv.ReadOptions(
+                column_names=[f"c{i}" for i in range(len(names))], block_size=8 << 20
+            ),
+            convert_options=pacsv.ConvertOptions(
+                column_types={f"c{i}": pa.float64() for i in range(len(names))},
+                null_values=["null"],
+            ),
+        )
+    except pa.ArrowInvalid:
+        return None
+    if table.num_rows != len(index):
+        return None
+    cols = {n: table.column(i).to_numpy() for i, n in enumerate(names)}
+    return pd.DataFrame(cols, index=index).drop(columns=["t_s"], errors="ignore")
+
+
+def _channel_frame(data: _ChannelData, t0_ns: int, fast: bool) -> pd.DataFrame:
+    times = np.concatenate(data.times) if data.times else np.zeros(0, np.uint64)
+    index = pd.Index((times.astype(np.int64) - t0_ns) / 1e9, name="t_s")
+    if data.count == 0:
+        return pd.DataFrame(index=index)
+    blob = b"".join(data.pieces)
+    if data.encoding != "json":
+        # decision: foreign binary encodings (protobuf, ros2, ...) are listed with their message
+        # times and sizes only; decoding them is left to Foxglove.
+        return pd.DataFrame({"payload_bytes": np.concatenate(data.sizes)}, index=index)
+    if fast:
+        names = _numeric_columns(data, blob[: blob.index(b"\n")])
+        if names is not None:
+            frame = _numeric_frame(blob, names, index)
+            if frame is not None:
+                return (
+                    frame.sort_index(kind="stable") if not index.is_monotonic_increasing else frame
+                )
+    explicit = _explicit_schema(data)
+    longest = max(len(p) for p in data.pieces)
+    read_opts = pajson.ReadOptions(block_size=max(4 << 20, 2 * longest))
+    parse_opts = pajson.ParseOptions(explicit_schema=explicit, unexpected_field_behavior="infer")
+    try:
+        table = pajson.read_json(io.BytesIO(blob), read_options=read_opts, parse_options=parse_opts)
+    except pa.ArrowInvalid:
+        rows = [json.loads(line) for line in blob.splitlines() if line]
+        table = pa.Table.from_pylist(rows)
+    frame = _table_to_frame(table, index)
+    if not frame.index.is_monotonic_increasing:
+        frame = frame.sort_index(kind="stable")
+    return frame
+
+
+def _loader(data: _ChannelData, t0_ns: int, fast: bool) -> Callable[[], pd.DataFrame]:
+    return lambda: _channel_frame(data, t0_ns, fast)
+
+
+# -- qrbp mapping ------------------------------------------------------------------------------
+def _vec(topic: str, field_name: str, names: tuple[str, ...]) -> dict[str, tuple[str, str]]:
+    return {n: (topic, f"{field_name}[{i}]") for i, n in enumerate(names)}
+
+
+QRBP_NORMALIZED: dict[str, dict[str, tuple[str, str]]] = {
+    "attitude_sp": _vec("/reference", "attitude_cmd_rad", ("roll_rad", "pitch_rad", "yaw_rad")),
+    "rates": _vec("/state", "omega_frd_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
+    "rates_sp": _vec("/reference", "omega_cmd_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
+    "position": _vec("/state", "pos_ned_m", ("x_m", "y_m", "z_m")),
+    "position_sp": _vec("/reference", "pos_ned_m", ("x_m", "y_m", "z_m")),
+    "velocity": _vec("/state", "vel_ned_m_s", ("vx_m_s", "vy_m_s", "vz_m_s")),
+    "velocity_sp": _vec("/reference", "vel_ned_m_s", ("vx_m_s", "vy_m_s", "vz_m_s")),
+    "battery": {
+        "voltage_v": ("/battery", "voltage_v"),
+        "current_a": ("/battery", "current_a"),
+        "remaining": ("/battery", "remaining"),
+    },
+    "mode": {"mode": ("/mode", "mode")},
+    "vtol": {"vtol_state": ("/mode", "vtol_state")},
+}
+
+
+def _qrbp_attitude(log: LogTable) -> pd.DataFrame | None:
+    if "/state" not in log.topics:
+        return None
+    state = log.topics["/state"]
+    if "euler_rad[0]" in state.columns:
+        cols = [f"euler_rad[{i}]" for i in range(3)]
+        return state[cols].set_axis(["roll_rad", "pitch_rad", "yaw_rad"], axis=1)
+    qcols = [f"q_wxyz[{i}]" for i in range(4)]
+    if not all(c in state.columns for c in qcols):
+        return None
+    return euler_frame(state.index, state[qcols].to_numpy())
+
+
+def _qrbp_actuators(log: LogTable) -> pd.DataFrame | None:
+    if "/command" not in log.topics:
+        return None
+    cmd = log.topics["/command"]
+    for prefix in ("motors[", "u["):
+        cols = [c for c in cmd.columns if c.startswith(prefix)]
+        if cols:
+            return cmd[cols].set_axis([f"out_{i}" for i in range(len(cols))], axis=1)
+    return None
+
+
+# -- entry point -------------------------------------------------------------------------------
+def read_mcap(path: str | Path) -> LogTable:
+    """Read an MCAP file; recovers cut-off files (see module docstring).
+
+    Raises
+    ------
+    LogFormatError
+        Not MCAP, empty, corrupted, or truncated before the first complete chunk.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        raise LogFormatError(f"{path}: cannot read ({err.strerror})") from err
+    if not raw.startswith(MCAP_MAGIC):
+        raise LogFormatError(f"{path}: not an MCAP file (no MCAP magic at the start)")
+    buf = memoryview(raw)
+    collector = _Collector()
+    complete = len(raw) >= 2 * len(MCAP_MAGIC) and raw.endswith(MCAP_MAGIC)
+    recovery = Recovery(True, 0, len(raw), len(raw))
+    if complete:
+        try:
+            info = _read_indexed(path, buf, collector)
+        except LogFormatError:
+            raise
+        except (McapError, ValueError, struct.error, IndexError, zstandard.ZstdError) as err:
+            raise LogFormatError(f"{path}: corrupted MCAP ({type(err).__name__}: {err})") from err
+    else:
+        info, used, stopped = _read_linear(buf, collector)
+        n = sum(c.count for c in collector.channels.values())
+        if n == 0:
+            raise LogFormatError(
+                f"{path}: truncated MCAP with no complete chunk ({len(raw)} bytes); nothing to recover"
+            )
+        recovery = Recovery(False, n, used, len(raw), stopped)
+    is_qrbp = info["profile"] == MCAP_PROFILE or "qrbp" in info["meta"]
+    all_times = [t[0] for c in collector.channels.values() for t in c.times if len(t)]
+    t0_ns = 0 if is_qrbp or not all_times else int(min(all_times))
+    loaders: dict[str, Callable[[], pd.DataFrame]] = {}
+    for cid, data in collector.channels.items():
+        name = data.topic if data.topic not in loaders else f"{data.topic}#{cid}"
+        loaders[name] = _loader(data, t0_ns, is_qrbp)
+    metadata = {
+        "mcap": {"profile": info["profile"], "library": info["library"]},
+        **{name: _decode_meta(m) for name, m in info["meta"].items()},
+        "attachments": info["atts"],
+        "message_counts": {
+            (d.topic if d.topic in loaders else f"{d.topic}#{cid}"): d.count
+            for cid, d in collector.channels.items()
+        },
+    }
+    return LogTable(
+        path=path,
+        format="qrbp-mcap" if is_qrbp else "mcap",
+        topics=LazyTopics(loaders),
+        metadata=metadata,
+        normalized_map=QRBP_NORMALIZED if is_qrbp else {},
+        recovery=recovery,
+        derived={"attitude": _qrbp_attitude, "actuators": _qrbp_actuators} if is_qrbp else {},
+    )
+
+
+def _decode_meta(record: dict[str, str]) -> dict[str, Any]:
+    """Metadata values that the recorder JSON-encoded are decoded; plain strings stay strings."""
+    out: dict[str, Any] = {}
+    for key, value in record.items():
+        try:
+            out[key] = json.loads(value)
+        except ValueError:
+            out[key] = value
+    return out

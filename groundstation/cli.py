@@ -1,0 +1,135 @@
+"""``qrbp gcs``: the browser ground station (simulated vehicle by default)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+EPILOG = """\
+examples:
+  qrbp gcs                                  simulated vehicle, http://127.0.0.1:8080
+  qrbp gcs --port 0                         any free port (the URL printed says which)
+  qrbp gcs --stand gimbal-long              simulated vehicle on the longitudinal gimbal
+  qrbp gcs --connect udpin:0.0.0.0:14540    a real vehicle (or PX4 SITL)
+  qrbp gcs --host 0.0.0.0 --token S3CRET-42 reachable on the LAN; browsers must enter the token
+
+In the page: take control, load a trajectory (upload a CSV / .plan / lab JSON or add the hover or
+forward profile), 'Use for flight', then Control: Arm (confirm), Start; Hold, Land, Stop as needed.
+EMERGENCY STOP is always at the top. Other browsers watch until the holder releases control.
+"""
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EPILOG
+    parser.add_argument(
+        "--host", default="127.0.0.1", help="bind address (default loopback; others need --token)"
+    )
+    parser.add_argument(
+        "--port", type=int, default=8080, help="HTTP port; busy -> next free one (printed)"
+    )
+    parser.add_argument(
+        "--token",
+        default=None,
+        help="access token every browser must enter (required off loopback)",
+    )
+    parser.add_argument(
+        "--connect",
+        metavar="URL",
+        default=None,
+        help="vehicle URL (default: embedded simulated vehicle)",
+    )
+    parser.add_argument(
+        "--backend",
+        choices=("pymavlink", "mavsdk"),
+        default="pymavlink",
+        help="MAVLink client for --connect",
+    )
+    parser.add_argument(
+        "--no-vehicle", action="store_true", help="start without a vehicle (connect from the page)"
+    )
+    parser.add_argument(
+        "--stand",
+        default="free",
+        help="simulated vehicle's stand: free, thrust, gimbal-long, gimbal-rollyaw, pendulum, pendulum-wood",
+    )
+    parser.add_argument(
+        "--sim-speed",
+        type=float,
+        default=1.0,
+        help="simulated vehicle speed vs real time (default 1)",
+    )
+    parser.add_argument(
+        "--record-dir",
+        type=Path,
+        default=Path("flights"),
+        help="where flight logs go (default ./flights)",
+    )
+    parser.add_argument("--no-record", action="store_true", help="start with recording off")
+    parser.add_argument(
+        "--rate-hz", type=float, default=100.0, help="controller rate (default 100 Hz)"
+    )
+    parser.add_argument(
+        "--exit-after",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (smoke tests)",
+    )
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object {url, port, host, vehicle} when ready",
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from groundstation.panels.app import GcsServer, check_bind
+    from groundstation.services.station import Station, StationConfig
+
+    check_bind(args.host, args.token)
+    station = Station(
+        StationConfig(
+            connect_url=args.connect,
+            backend=args.backend,
+            stand=args.stand,
+            sim_speed=args.sim_speed,
+            record_dir=args.record_dir,
+            record=not args.no_record,
+            rate_hz=args.rate_hz,
+        )
+    )
+    server = None
+    try:
+        if not args.no_vehicle:
+            station.open_vehicle()
+        server = GcsServer(station, host=args.host, port=args.port, token=args.token)
+        info = {
+            "url": server.url,
+            "port": server.port,
+            "host": args.host,
+            "vehicle": station.connection.label,
+        }
+        if args.json:
+            print(json.dumps(info), flush=True)
+        else:
+            print(
+                f"qrbp gcs: open {server.url}  (vehicle: {info['vehicle']}; Ctrl-C to quit)",
+                flush=True,
+            )
+        deadline = None if args.exit_after is None else time.monotonic() + args.exit_after
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.2)
+    finally:
+        # every way out: stop a flight (zero outputs, disarm), close the log and the link
+        station.close()
+        if server is not None:
+            server.close()
+        print(
+            "qrbp gcs: stopped (any flight was stopped and the vehicle disarmed)", file=sys.stderr
+        )
+    return 0

@@ -1,0 +1,162 @@
+"""Control: emergency stop (always visible), control ownership, controller choice, arm/start/hold/land/stop."""
+
+from __future__ import annotations
+
+import viser
+
+from groundstation.panels.common import ClientContext, fmt
+from groundstation.services.controller_host import ControllerChoice, controller_options
+
+
+class EmergencyStop:
+    """The red button at the top of the main panel, outside every tab, for every browser.
+
+    Decision: any connected (authenticated) browser may press it, with or without control; an
+    observer who sees something wrong must not first negotiate ownership.
+    """
+
+    def __init__(self, ctx: ClientContext) -> None:
+        self.ctx = ctx
+        self.button = ctx.client.gui.add_button(
+            "EMERGENCY STOP",
+            color="red",
+            icon=viser.Icon.HAND_STOP,
+            hint="Zero the outputs and force-disarm now (any browser may press it)",
+            order=-100,
+        )
+        self.button.on_click(
+            lambda _: ctx.act(
+                "emergency stop", ctx.station.host.emergency_stop, needs_control=False
+            )
+        )
+
+
+class OwnershipPanel:
+    """Who holds control, and the take/release buttons (per browser)."""
+
+    def __init__(self, ctx: ClientContext) -> None:
+        self.ctx = ctx
+        gui = ctx.client.gui
+        self.text = gui.add_markdown("", order=-90)
+        self.take = gui.add_button("Take control", icon=viser.Icon.LOCK, order=-89)
+        self.release = gui.add_button(
+            "Release control", icon=viser.Icon.LOCK_OPEN, order=-88, visible=False
+        )
+        session = ctx.station.session
+        self.take.on_click(
+            lambda _: ctx.act(
+                "take control", lambda: session.take(ctx.client_id), needs_control=False
+            )
+        )
+        self.release.on_click(
+            lambda _: ctx.act(
+                "release control", lambda: session.release(ctx.client_id), needs_control=False
+            )
+        )
+        self.update()
+
+    def update(self) -> None:
+        state = self.ctx.station.session.state()
+        mine = state.holder == self.ctx.client_id
+        text = f"**Control:** {state.describe_for(self.ctx.client_id)} ({len(state.clients)} browser(s) connected)"
+        if self.text.content != text:
+            self.text.content = text
+        if self.take.visible == mine:
+            self.take.visible = not mine
+            self.release.visible = mine
+
+
+class ControlPanel:
+    """Controller and gain set, arm (with a confirmation modal), start, hold, land, stop, recording."""
+
+    def __init__(self, ctx: ClientContext) -> None:
+        self.ctx = ctx
+        host = ctx.station.host
+        gui = ctx.client.gui
+        self.options = controller_options()
+        names = list(self.options)
+        choice = (
+            host.choice
+            if host.choice.name in self.options
+            else ControllerChoice(names[0], self.options[names[0]][0])
+        )
+        self.controller = gui.add_dropdown("Controller", names, initial_value=choice.name)
+        sets = list(self.options[choice.name])
+        self.gain_set = gui.add_dropdown(
+            "Gain set", sets, initial_value=choice.gain_set if choice.gain_set in sets else sets[0]
+        )
+        self.adaptation = gui.add_checkbox("Adaptation", initial_value=choice.adaptation)
+        self.apply = gui.add_button("Use this controller", icon=viser.Icon.CHECK)
+        self.recording = gui.add_checkbox(
+            "Record flight (MCAP)", initial_value=ctx.station.recording.enabled
+        )
+        self.arm = gui.add_button("Arm…", color="orange", icon=viser.Icon.ALERT_TRIANGLE)
+        self.buttons = gui.add_button_group("Flight", ("Start", "Hold", "Land", "Stop"))
+        self.status = gui.add_markdown("")
+
+        self.controller.on_update(self._on_controller)
+        self.apply.on_click(lambda _: ctx.act("choose controller", self._choose))
+        self.recording.on_update(self._on_recording)
+        self.arm.on_click(lambda _: ctx.act("arm", self._open_arm_modal))
+        actions = {"Start": host.start, "Hold": host.hold, "Land": host.land, "Stop": host.stop}
+        self.buttons.on_click(
+            lambda event: ctx.act(event.target.value.lower(), actions[event.target.value])
+        )
+
+    def _on_controller(self, _: object) -> None:
+        sets = list(self.options.get(self.controller.value, ()))
+        if sets:
+            self.gain_set.options = sets
+            self.gain_set.value = sets[0]
+
+    def _choose(self) -> None:
+        choice = ControllerChoice(
+            self.controller.value, self.gain_set.value, bool(self.adaptation.value)
+        )
+        self.ctx.station.host.choose(choice)
+        self.ctx.station.notices.info(
+            "Controller", f"{choice.name}/{choice.gain_set} for the next flight"
+        )
+
+    def _on_recording(self, _: object) -> None:
+        wanted = bool(self.recording.value)
+
+        def apply() -> None:
+            self.ctx.station.recording.set_enabled(wanted)
+
+        if not self.ctx.act("recording", apply):
+            self.recording.value = self.ctx.station.recording.enabled
+
+    def _open_arm_modal(self) -> None:
+        """The explicit confirmation: shows what will be armed and with what; Confirm arms."""
+        self._choose()
+        check = self.ctx.station.host.arm_check()
+        gui = self.ctx.client.gui
+        with gui.add_modal("Arm the vehicle?") as modal:
+            gui.add_markdown(check.summary)
+            if not check.ok:
+                gui.add_markdown("**Cannot arm:** " + "; ".join(check.problems))
+            confirm = gui.add_button("Confirm: ARM", color="red", disabled=not check.ok)
+            cancel = gui.add_button("Cancel")
+
+            def do_arm(_: object) -> None:
+                modal.close()
+                self.ctx.act("arm", lambda: self.ctx.station.host.arm(confirmed=True))
+
+            confirm.on_click(do_arm)
+            cancel.on_click(lambda _: modal.close())
+
+    def update(self) -> None:
+        s = self.ctx.station.host.status()
+        lines = [
+            f"**Run:** {s.state}"
+            + (f" at t = {fmt(s.t_s, '.1f', ' s')}" if s.state != "NO RUN" else ""),
+            f"**Trajectory:** {s.trajectory or '(none flown yet)'}  ",
+            f"**Controller:** {s.controller}  ",
+            f"**Recording:** {s.recording}",
+        ]
+        if s.reason:
+            lines.insert(1, f"_{s.reason}_  ")
+        text = "  \n".join(lines)
+        if self.status.content != text:
+            self.status.content = text

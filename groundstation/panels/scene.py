@@ -1,0 +1,155 @@
+"""3D scene: the vehicle to scale, oriented by its attitude, its trail, the trajectory preview, the stand.
+
+The scene uses NED directly (x north, y east, z down) with the viewer's up direction set to -z, so
+positions and the FRD -> NED attitude quaternion go to viser unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flight.errors import QrbpError
+from groundstation.panels.common import ClientContext
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Airframe:
+    """Dimensions for drawing (metres, body FRD): biplane wings and four rotors."""
+
+    span_m: float = 0.75
+    chord_m: float = 0.29
+    gap_m: float = 0.30
+    rotor_radius_m: float = 0.09
+    rotor_positions_frd_m: tuple[tuple[float, float, float], ...] = (
+        (0.10, 0.28, -0.15),
+        (0.10, -0.28, -0.15),
+        (0.10, 0.28, 0.15),
+        (0.10, -0.28, 0.15),
+    )
+
+
+def load_airframe() -> Airframe:
+    """Dimensions from MODEL's vehicle parameters when available (else the thesis's numbers)."""
+    try:
+        from flight.model.params import load_vehicle
+    except ImportError:
+        return Airframe()
+    try:
+        p = load_vehicle()
+        positions = tuple(tuple(float(v) for v in r.position_frd_m) for r in p.rotors)
+        return Airframe(
+            span_m=p.wings.span_m,
+            chord_m=p.wings.chord_m,
+            gap_m=p.wings.gap_m,
+            rotor_radius_m=p.rotor_model.prop_diameter_m / 2,
+            rotor_positions_frd_m=positions or Airframe().rotor_positions_frd_m,
+        )
+    except (QrbpError, OSError):
+        return Airframe()
+
+
+def _segments(points_ned_m: FloatArray) -> FloatArray:
+    """Consecutive points as line segments (n - 1, 2, 3)."""
+    p = np.asarray(points_ned_m, dtype=np.float32)
+    if p.shape[0] < 2:
+        p = np.zeros((2, 3), dtype=np.float32)
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
+class ScenePanel:
+    """The per-browser 3D scene."""
+
+    def __init__(self, ctx: ClientContext, airframe: Airframe) -> None:
+        self.ctx = ctx
+        scene = ctx.client.scene
+        scene.set_up_direction("-z")
+        scene.add_grid(
+            "/ground", width=20.0, height=20.0, cell_size=0.5, section_size=1.0, plane="xy"
+        )
+        scene.add_frame("/ned", axes_length=0.4, axes_radius=0.01)
+        self.vehicle = scene.add_frame(
+            "/vehicle", show_axes=True, axes_length=0.25, axes_radius=0.008
+        )
+        t = 0.02
+        for i, z in enumerate((-airframe.gap_m / 2, airframe.gap_m / 2)):
+            scene.add_box(
+                f"/vehicle/wing{i}",
+                color=(230, 230, 235),
+                dimensions=(airframe.chord_m, airframe.span_m, t),
+                position=(0.0, 0.0, z),
+            )
+        for i, pos in enumerate(airframe.rotor_positions_frd_m):
+            color = (220, 60, 60) if i % 2 == 0 else (60, 110, 220)
+            scene.add_cylinder(
+                f"/vehicle/rotor{i}",
+                radius=airframe.rotor_radius_m,
+                height=0.01,
+                color=color,
+                position=(pos[0] + 0.03, pos[1], pos[2]),
+                wxyz=(np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0),  # disc normal along body x
+            )
+        self.trail = scene.add_line_segments(
+            "/trail", _segments(np.zeros((2, 3))), (30, 30, 30), thickness=0.01
+        )
+        self.preview = scene.add_line_segments(
+            "/preview", _segments(np.zeros((2, 3))), (220, 40, 40), thickness=0.015, visible=False
+        )
+        self.stand = None
+        self._stand_name = ""
+        self._preview_origin = np.zeros(3)
+
+    def show_preview(self, preview_ned_m: FloatArray) -> None:
+        """Draw a trajectory preview from where the vehicle is now (it is relative to the start)."""
+        tel = self.ctx.station.connection.latest()
+        origin = np.asarray(tel.est.pos_ned_m, dtype=float) if tel is not None else np.zeros(3)
+        self._preview_origin = origin
+        self.preview.points = _segments(preview_ned_m + origin)
+        self.preview.visible = True
+
+    def _update_stand(self) -> None:
+        name = (
+            self.ctx.station.connection.stand if self.ctx.station.connection.connected else "free"
+        )
+        if name == self._stand_name:
+            return
+        self._stand_name = name
+        if self.stand is not None:
+            self.stand.remove()
+            self.stand = None
+        if name != "free":
+            # a post and base plate under the vehicle's mount point (thrust stand, gimbals, pendulum)
+            self.stand = self.ctx.client.scene.add_box(
+                "/stand",
+                color=(120, 120, 120),
+                dimensions=(0.05, 0.05, 0.6),
+                position=(0.0, 0.0, -0.3),
+            )
+            self.ctx.client.scene.add_box(
+                "/stand/base",
+                color=(90, 90, 90),
+                dimensions=(0.4, 0.4, 0.02),
+                position=(0.0, 0.0, 0.3),
+            )
+            self.ctx.client.scene.add_label(
+                "/stand/label", f"stand: {name}", position=(0.0, 0.0, -0.35)
+            )
+
+    def update_pose(self) -> None:
+        tel = self.ctx.station.connection.latest()
+        if tel is None:
+            return
+        q = np.asarray(tel.est.q_wxyz, dtype=float)
+        if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 0.5:
+            return
+        with self.ctx.client.atomic():
+            self.vehicle.position = np.asarray(tel.est.pos_ned_m, dtype=float)
+            self.vehicle.wxyz = q / np.linalg.norm(q)
+
+    def update_slow(self) -> None:
+        self.trail.points = _segments(self.ctx.station.history.trail(300))
+        self._update_stand()

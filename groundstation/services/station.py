@@ -1,0 +1,90 @@
+"""The ground station's services wired together (no viser): what the panels and the CLI use."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from groundstation.services.connection import VehicleConnection
+from groundstation.services.controller_host import ControllerHost
+from groundstation.services.errors import ActionRefused
+from groundstation.services.notifications import NotificationCenter
+from groundstation.services.recording import RecordingControl
+from groundstation.services.session import ControlSession
+from groundstation.services.telemetry import TelemetryHistory
+from groundstation.services.trajectories import TrajectoryStore
+
+
+@dataclass(frozen=True)
+class StationConfig:
+    """How ``qrbp gcs`` was asked to run."""
+
+    connect_url: str | None = None  # None: the embedded simulated vehicle
+    backend: str = "pymavlink"
+    stand: str = "free"
+    sim_speed: float = 1.0
+    record_dir: Path = Path("flights")
+    record: bool = True
+    rate_hz: float = 100.0
+
+
+class Station:
+    """All services of one ground-station process."""
+
+    def __init__(self, config: StationConfig) -> None:
+        self.config = config
+        self.session = ControlSession()
+        self.notices = NotificationCenter()
+        self.connection = VehicleConnection()
+        self.store = TrajectoryStore()
+        self.history = TelemetryHistory()
+        self.recording = RecordingControl(config.record_dir, enabled=config.record)
+        self.host = ControllerHost(
+            self.connection,
+            self.store,
+            self.history,
+            self.notices,
+            self.recording,
+            rate_hz=config.rate_hz,
+        )
+
+    def open_vehicle(self) -> None:
+        """Connect as configured (simulated by default)."""
+        cfg = self.config
+        if cfg.connect_url:
+            self.connection.connect(cfg.connect_url, backend=cfg.backend)
+        else:
+            self.connection.start_simulated(stand=cfg.stand, speed=cfg.sim_speed)
+        self.notices.success("Connected", self.connection.label)
+
+    def connect(self, url: str) -> None:
+        """Connect to the vehicle at ``url`` (refused while a flight runs)."""
+        self._refuse_during_flight("connect")
+        self.connection.connect(url, backend=self.config.backend)
+        self.notices.success("Connected", self.connection.label)
+
+    def start_simulated(self) -> None:
+        self._refuse_during_flight("start simulated vehicle")
+        self.connection.start_simulated(stand=self.config.stand, speed=self.config.sim_speed)
+        self.notices.success("Connected", self.connection.label)
+
+    def disconnect(self) -> None:
+        self._refuse_during_flight("disconnect")
+        self.connection.close()
+        self.notices.info("Disconnected", "no vehicle")
+
+    def _refuse_during_flight(self, action: str) -> None:
+        runner = self.host.runner
+        if runner is not None and not runner.state.final:
+            raise ActionRefused(
+                f"'{action}' refused: a flight is in progress ({runner.state.value})"
+            )
+
+    def close(self) -> None:
+        """Safe shutdown: stop any flight (zero, disarm), close the log and the link."""
+        runner = self.host.runner
+        if runner is not None and not runner.state.final:
+            runner.stop("ground station shutting down")
+            runner.wait(5.0)
+        self.recording.close()
+        self.connection.close()

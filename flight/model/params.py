@@ -114,6 +114,19 @@ class InertiaEstimate:
 
 
 @dataclass(frozen=True)
+class PixhawkParams:
+    """Moment channels of the Pixhawk: the thesis's maps U(M) (eq. 4.4-4.6) or a linear channel."""
+
+    moment_channel: str
+    u2_of_moment_x_coeffs: tuple[float, ...]
+    u3_of_moment_y_coeffs: tuple[float, ...]
+    u4_of_moment_z_coeffs: tuple[float, ...]
+
+
+MOMENT_CHANNELS = ("thesis-maps", "linear")
+
+
+@dataclass(frozen=True)
 class VehicleParams:
     """Everything the model needs about the vehicle. Frozen; use :meth:`scaled` for variations."""
 
@@ -126,6 +139,7 @@ class VehicleParams:
     rotors: tuple[Rotor, ...]
     battery: BatteryParams
     inertia_estimate: InertiaEstimate
+    pixhawk: PixhawkParams
     source: str = "<defaults>"
 
     @property
@@ -345,6 +359,20 @@ def _battery(r: _Reader) -> BatteryParams:
     return b
 
 
+def _pixhawk(r: _Reader) -> PixhawkParams:
+    channel = r.string("moment_channel")
+    if channel not in MOMENT_CHANNELS:
+        raise r._err("moment_channel", f"expected one of {MOMENT_CHANNELS}, got {channel!r}")
+    maps = {}
+    for key in ("u2_of_moment_x_coeffs", "u3_of_moment_y_coeffs", "u4_of_moment_z_coeffs"):
+        coeffs = r.vector(key, 4)
+        if coeffs[1] <= 0:
+            raise r._err(key, "expected a positive slope at zero moment (coefficient 1)")
+        maps[key] = coeffs
+    r.done()
+    return PixhawkParams(channel, **maps)
+
+
 def parse_vehicle(data: Mapping[str, Any], path: str = "<memory>") -> VehicleParams:
     """Validate a parsed TOML document into :class:`VehicleParams`."""
     top = _Reader(data, "", path)
@@ -378,6 +406,7 @@ def parse_vehicle(data: Mapping[str, Any], path: str = "<memory>") -> VehiclePar
     rotor_model = _rotor_model(top.table("rotor_model"))
     rotors = _rotors(top.raw("rotors"), path)
     battery = _battery(top.table("battery"))
+    pixhawk = _pixhawk(top.table("pixhawk"))
     top.done()
     if 4 * rotor_model.thrust_max_n <= mass * GRAVITY_M_S2:
         raise ConfigError(
@@ -394,6 +423,7 @@ def parse_vehicle(data: Mapping[str, Any], path: str = "<memory>") -> VehiclePar
         rotors=rotors,
         battery=battery,
         inertia_estimate=estimate,
+        pixhawk=pixhawk,
         source=path,
     )
 

@@ -56,3 +56,17 @@ def quad_x_positions(arm_x_m: float, arm_y_m: float) -> Sequence[tuple[float, fl
         (arm_x_m, -arm_y_m, 0.0),
         (-arm_x_m, arm_y_m, 0.0),
     )
+
+
+def arms_from_vehicle(params: object | None = None) -> MomentArms:
+    """Arms of MODEL's vehicle: rotor positions in body FRD (= J) rotated into P.
+
+    Uses ``flight.model.frames.C_P_FROM_J`` (x^P = z^J, y^P = y^J, z^P = -x^J) and
+    ``VehicleParams.rotor_positions_frd_m``; ``params`` defaults to ``load_vehicle()``.
+    """
+    from flight.model.frames import C_P_FROM_J
+    from flight.model.params import load_vehicle
+
+    p = params if params is not None else load_vehicle()
+    pos_j = np.asarray(p.rotor_positions_frd_m(), dtype=float)  # type: ignore[attr-defined]
+    return arms_from_positions(pos_j @ C_P_FROM_J.T)

@@ -1,0 +1,120 @@
+"""The run journal: every completed step written durably (fsync'd JSON lines) so ``--resume``
+continues an interrupted run.
+
+Line 1 is a header naming the plan (its fingerprint), the rig and the total number of steps; every
+later line is one completed step ``{"type": "step", "index": i, "step": {...}, "result": {...}}``.
+A line is written, flushed and fsync'd before the runner goes on, so after a crash or a kill the
+journal holds every step that finished; a torn last line (killed mid-write) is ignored and cut off
+when the journal is reopened for resuming.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from flight.errors import ConfigError
+
+JOURNAL_VERSION = 1
+
+
+@dataclass
+class JournalState:
+    """What a journal on disk says: header and completed steps (index -> record)."""
+
+    header: dict[str, Any]
+    completed: dict[int, dict[str, Any]] = field(default_factory=dict)
+    torn_bytes: int = 0
+
+    @property
+    def finished(self) -> bool:
+        return bool(self.header.get("finished"))
+
+
+def read_journal(path: Path) -> JournalState:
+    """Parse a journal; a torn (incomplete or undecodable) last line is reported, not fatal."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise ConfigError(f"journal {path}: cannot read: {err}") from err
+    *complete, fragment = data.split(b"\n")
+    records: list[dict[str, Any]] = []
+    for i, raw in enumerate(complete):
+        if not raw.strip():
+            continue
+        try:
+            records.append(json.loads(raw))
+        except json.JSONDecodeError as err:
+            raise ConfigError(f"journal {path}: line {i + 1} is corrupt: {err}") from err
+    if not records or records[0].get("type") != "header":
+        raise ConfigError(f"journal {path}: no header line (not a qrbp bench journal)")
+    state = JournalState(records[0], torn_bytes=len(fragment))
+    for rec in records[1:]:
+        if rec.get("type") == "step":
+            state.completed[int(rec["index"])] = rec
+        elif rec.get("type") == "finished":
+            state.header["finished"] = True
+    return state
+
+
+class Journal:
+    """Append-only, fsync'd JSON-lines journal of one run."""
+
+    def __init__(self, path: Path, fh: Any, state: JournalState) -> None:
+        self.path = Path(path)
+        self._fh = fh
+        self.state = state
+
+    @classmethod
+    def create(cls, path: Path, header: dict[str, Any]) -> Journal:
+        """Start a new journal (refuses to overwrite an existing one)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.exists():
+            raise ConfigError(
+                f"journal {path} already exists: use --resume to continue it or another --out"
+            )
+        head = {"type": "header", "version": JOURNAL_VERSION, **header}
+        fh = path.open("ab")
+        j = cls(path, fh, JournalState(head))
+        j._append(head)
+        return j
+
+    @classmethod
+    def resume(cls, path: Path, expect: dict[str, Any]) -> Journal:
+        """Reopen ``path`` for appending after checking it belongs to the same plan and rig."""
+        state = read_journal(path)
+        for key, value in expect.items():
+            if state.header.get(key) != value:
+                raise ConfigError(
+                    f"journal {path}: {key} is {state.header.get(key)!r}, this run has {value!r}; "
+                    "resume needs the same rig, plan and grids"
+                )
+        if state.torn_bytes:
+            with Path(path).open("r+b") as fh:
+                fh.truncate(fh.seek(0, os.SEEK_END) - state.torn_bytes)
+        return cls(path, Path(path).open("ab"), state)
+
+    def _append(self, record: dict[str, Any]) -> None:
+        self._fh.write(json.dumps(record, separators=(",", ":")).encode() + b"\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def step_done(self, index: int, step: dict[str, Any], result: dict[str, Any] | None) -> None:
+        rec = {"type": "step", "index": index, "step": step, "result": result}
+        self._append(rec)
+        self.state.completed[index] = rec
+
+    def event(self, text: str, **extra: Any) -> None:
+        self._append({"type": "event", "text": text, **extra})
+
+    def finish(self) -> None:
+        self._append({"type": "finished"})
+        self.state.header["finished"] = True
+
+    def close(self) -> None:
+        self._fh.close()

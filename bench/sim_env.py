@@ -1,0 +1,147 @@
+"""The simulated stand session: MODEL's flight model on the thrust stand behind LINK's PX4-like
+MAVLink endpoint, and the simulated load cells on a CAN bus, wired as the hardware is.
+
+- Real time: the vehicle runs in real time (``speed``), the cells publish from a thread at the
+  rig's frame rate; the runner uses the wall clock.
+- ``--fast``: the vehicle runs in lockstep (each actuator setpoint advances the model by one
+  runner tick) and the runner's clock is simulated time (:class:`LockstepClock`): the same plans,
+  no waiting. Cells publish for each frame period of simulated time that passed.
+"""
+
+from __future__ import annotations
+
+import itertools
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import can
+
+from bench.clock import Clock, WallClock
+from bench.devices.can_loadcell import CanLoadCells
+from bench.devices.sim_stand import CellBehaviour, SimStand, simulator_truth
+from bench.rig import Rig
+from flight.errors import LinkTimeout
+
+_bus_names = itertools.count()
+LOCKSTEP_WAIT_S = 0.05
+"""Wall time a lockstep sleep waits for the model to advance (a dropped link stops it)."""
+
+
+class LockstepClock:
+    """Simulated time of a lockstep vehicle; ``sleep`` waits for the setpoint just sent to advance
+    the model, then publishes the cell frames that fell due."""
+
+    def __init__(self, server: Any, stand: SimStand, frame_period_s: float) -> None:
+        self._server = server
+        self._stand = stand
+        self._period_s = frame_period_s
+        self._next_frame_s = self.now()
+
+    def now(self) -> float:
+        with self._server.lock:
+            return float(self._server.simulator.t_s)
+
+    def sleep(self, duration_s: float) -> None:
+        start = self.now()
+        deadline = time.monotonic() + LOCKSTEP_WAIT_S
+        t = start
+        while t <= start + 1e-12 and time.monotonic() < deadline:
+            time.sleep(0)
+            t = self.now()
+        while self._next_frame_s <= t + 1e-9:
+            self._stand.publish(self._period_s)
+            self._next_frame_s += self._period_s
+
+
+@dataclass
+class SimSession:
+    """Everything ``--sim`` builds; :meth:`close` stops it all."""
+
+    vehicle: Any
+    server: Any
+    stand: SimStand
+    sensor: CanLoadCells
+    clock: Clock
+    buses: tuple[can.BusABC, can.BusABC]
+
+    def close(self) -> None:
+        self.stand.stop()
+        self.sensor.close()
+        for b in self.buses:
+            b.shutdown()
+        self.vehicle.close()
+
+
+def make_simulator(seed: int = 0) -> Any:
+    from flight.sim import Simulator
+
+    return Simulator(stand="thrust", seed=seed)
+
+
+def open_sim_session(
+    rig: Rig,
+    *,
+    fast: bool,
+    tick_s: float,
+    seed: int = 0,
+    behaviour: CellBehaviour | None = None,
+    simulator: Any = None,
+    vehicle_url: str | None = None,
+    connect_timeout_s: float = 10.0,
+) -> SimSession:
+    """Start the simulated vehicle (in-process, on loopback) and its simulated cells.
+
+    ``vehicle_url`` overrides the ``sim:`` URL (tests put a fault proxy in between: then the
+    server is started here and the vehicle connects through the proxy).
+    """
+    from flight.link import open_vehicle
+
+    sim = simulator if simulator is not None else make_simulator(seed)
+    lock = "1" if fast else "0"
+    vehicle = open_vehicle(f"sim:?stand=thrust&lockstep={lock}", simulator=sim)
+    server = vehicle.server  # type: ignore[attr-defined]
+    if fast:
+        server.lockstep_dt_s = tick_s
+    try:
+        vehicle.connect(timeout_s=connect_timeout_s)
+    except LinkTimeout:
+        vehicle.close()
+        raise
+    name = f"qrbp-sim-stand-{next(_bus_names)}-{id(server)}"
+    tx = can.Bus(interface="virtual", channel=name, receive_own_messages=False)
+    rx = can.Bus(interface="virtual", channel=name)
+    stand = SimStand(rig, simulator_truth(server.simulator, server.lock), tx, behaviour, seed)
+    clock: Clock
+    if fast:
+        clock = LockstepClock(server, stand, 1.0 / rig.can.frame_rate_hz)
+    else:
+        clock = WallClock()
+        stand.start()
+    sensor = CanLoadCells(rig, rx, clock)
+    return SimSession(vehicle, server, stand, sensor, clock, (tx, rx))
+
+
+class StandServer:
+    """``qrbp sim --stand thrust --can URL``: the cells of a running SimVehicleServer, served over
+    socketcand on loopback for a bench process (see :mod:`bench.devices.socketcand_server`)."""
+
+    def __init__(
+        self, server: Any, rig: Rig, host: str = "127.0.0.1", port: int = 0, seed: int = 0
+    ):
+        from bench.devices.socketcand_server import SocketcandServer
+
+        self.can_server = SocketcandServer(host, port)
+        self.stand = SimStand(rig, simulator_truth(server.simulator, server.lock), self.can_server,
+                              None, seed)  # fmt: skip
+        self.stand.start()
+        self._lock = threading.Lock()
+
+    @property
+    def url(self) -> str:
+        return self.can_server.url
+
+    def close(self) -> None:
+        self.stand.stop()
+        self.can_server.close()

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from flight.model.frames import mixer_j_to_p
+from flight.model.params import VehicleParams
 
 Vec = NDArray[np.float64]
 
@@ -45,13 +46,13 @@ class MixerGeometry:
     c_t_m: float = 0.0125
 
     @staticmethod
-    def from_vehicle(vehicle: object) -> MixerGeometry:
+    def from_vehicle(vehicle: VehicleParams) -> MixerGeometry:
         """Arms from MODEL's :class:`flight.model.params.VehicleParams` (mean |z|, |y| of rotors)."""
-        pos = np.asarray(vehicle.rotor_positions_frd_m(), dtype=float)  # type: ignore[attr-defined]
+        pos = np.asarray(vehicle.rotor_positions_frd_m(), dtype=np.float64)
         return MixerGeometry(
             l_m=float(np.mean(np.abs(pos[:, 2]))),
             l_y_m=float(np.mean(np.abs(pos[:, 1]))),
-            c_t_m=float(vehicle.rotor_model.torque_to_thrust_m),  # type: ignore[attr-defined]
+            c_t_m=float(vehicle.rotor_model.torque_to_thrust_m),
         )
 
     def matrix(self) -> NDArray[np.float64]:

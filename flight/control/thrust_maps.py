@@ -174,13 +174,12 @@ def _parse_map(name: str, raw: Any, path: str) -> PolyMap:
     degree = raw.get("degree", len(coeffs) - 1)
     if degree != len(coeffs) - 1:
         raise _err(path, f"{where}.degree", f"{degree} but {len(coeffs)} coefficients")
-    stats = {}
-    for key, kind in (("residual_rms", float), ("r2", float), ("n_points", int)):
-        if key in raw:
-            value = raw[key]
-            if not isinstance(value, int | float) or isinstance(value, bool):
-                raise _err(path, f"{where}.{key}", f"expected a number, got {value!r}")
-            stats[key] = kind(value)
+    stats: dict[str, float] = {}
+    for key in ("residual_rms", "r2", "n_points"):
+        value = raw.get(key, {"residual_rms": 0.0, "r2": 1.0, "n_points": 0}[key])
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise _err(path, f"{where}.{key}", f"expected a number, got {value!r}")
+        stats[key] = float(value)
     pmap = PolyMap(
         name=name,
         input=str(raw["input"]),
@@ -188,7 +187,9 @@ def _parse_map(name: str, raw: Any, path: str) -> PolyMap:
         coefficients=tuple(float(c) for c in coeffs),
         valid_range=_range(raw["valid_range"], path, f"{where}.valid_range"),
         monotonic_range=_range(raw["monotonic_range"], path, f"{where}.monotonic_range"),
-        **stats,
+        residual_rms=stats["residual_rms"],
+        r2=stats["r2"],
+        n_points=int(stats["n_points"]),
     )
     lo, hi = pmap.domain
     if not lo < hi:

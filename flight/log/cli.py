@@ -1,0 +1,229 @@
+"""``qrbp log``: offline review of MCAP, PX4 ULog and laboratory logs.
+
+Sub-commands: ``info`` (summary, ``--json``), ``plot`` (presets to PNG/HTML), ``export``
+(CSV/Parquet per topic), ``compare`` (two logs: metrics table and an overlay plot).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from flight.errors import QrbpError
+
+EPILOG = """examples:
+  qrbp log info run.mcap                       summary: channels, rates, modes, gaps, tracking RMS
+  qrbp log info flight.ulg --json              the same as one JSON object
+  qrbp log info ../shared/data/acsl_flight_logs/2024_07_23/flight_run_13_58_09
+  qrbp log plot run.mcap --preset flight --out run.png     (Fig. 5.1-5.4 layout)
+  qrbp log plot flight.ulg --out review.html               (Flight Review-like, by flight mode)
+  qrbp log export run.mcap --csv out/run_csv
+  qrbp log compare today.mcap last_week.mcap --out overlay.png
+
+Formats are recognized from the content (not the extension). A file cut off mid-write (killed
+recorder) is read up to its last complete chunk; 'info' says how much was recovered.
+"""
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    """Add the ``info``/``plot``/``export``/``compare`` sub-commands."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EPILOG
+    sub = parser.add_subparsers(dest="log_command", metavar="SUBCOMMAND", required=True)
+
+    p = sub.add_parser(
+        "info",
+        help="summary of a log",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "file", type=Path, help="MCAP, PX4 ULog, or laboratory log (file or flight folder)"
+    )
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    p.set_defaults(func=run_info)
+
+    p = sub.add_parser(
+        "plot",
+        help="plot a preset to PNG or HTML",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("file", type=Path)
+    p.add_argument(
+        "--preset",
+        choices=("flight", "bench", "attitude"),
+        default="flight",
+        help="which panels (default: flight)",
+    )
+    p.add_argument(
+        "--out", type=Path, required=True, help="output .png (matplotlib) or .html (plotly)"
+    )
+    p.set_defaults(func=run_plot)
+
+    p = sub.add_parser(
+        "export",
+        help="write every topic (and the normalized states) as CSV or Parquet",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("file", type=Path)
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--csv", type=Path, metavar="DIR", help="one CSV per topic into DIR")
+    group.add_argument(
+        "--parquet", type=Path, metavar="DIR", help="one Parquet file per topic into DIR"
+    )
+    p.set_defaults(func=run_export)
+
+    p = sub.add_parser(
+        "compare",
+        help="compare two logs: metrics table, overlay plot",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("a", type=Path, help="first log (drawn black)")
+    p.add_argument("b", type=Path, help="second log (drawn blue)")
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    p.add_argument("--out", type=Path, help="overlay plot .png or .html")
+    p.set_defaults(func=run_compare)
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe: NaN/inf -> None, numpy scalars -> Python."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, str | bytes):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, bytes):
+        return f"<{len(value)} bytes>"
+    return value
+
+
+def _print_json(obj: dict[str, Any]) -> None:
+    sys.stdout.write(json.dumps(_clean(obj), allow_nan=False) + "\n")
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from flight.log import read_log
+    from flight.log.metrics import summary
+
+    info = summary(read_log(args.file))
+    if args.json:
+        _print_json(info)
+        return 0
+    print(
+        f"{info['file']}: {info['format']}, {info['duration_s']:.2f} s ({info['recovery']['detail']})"
+    )
+    if "recording" in info:
+        rec = info["recording"]
+        print(
+            f"  recorded: kind={rec.get('kind')} qrbp {rec.get('software_version')} at {rec.get('start_utc')}"
+        )
+    print(f"  {len(info['channels'])} channels:")
+    for name in info["channels"]:
+        rate = info["rates_hz"].get(name)
+        gaps = info["gaps"].get(name)
+        extra = f", {gaps['count']} gaps (longest {gaps['longest_s']:.2f} s)" if gaps else ""
+        rate_text = f"{rate:8.1f} Hz" if rate is not None else "        -"
+        print(f"    {name:40s} {info['message_counts'][name]:8d} msgs {rate_text}{extra}")
+    if info["modes"]:
+        print("  modes:")
+        for m in info["modes"][:40]:
+            print(f"    {m['start_s']:9.2f} - {m['end_s']:9.2f} s  {m['kind']}: {m['value']}")
+    if "tracking_rms_m" in info:
+        r = info["tracking_rms_m"]
+        print(
+            "  position tracking RMS: " + " / ".join(f"{k} {100 * v:.2f} cm" for k, v in r.items())
+        )
+    return 0
+
+
+def run_plot(args: argparse.Namespace) -> int:
+    from flight.log import read_log
+    from flight.log.plots import plot
+
+    fig = plot(read_log(args.file), args.preset, args.out)
+    print(f"wrote {args.out} ({len(fig.panels)} panels, preset {args.preset})", file=sys.stderr)
+    return 0
+
+
+def _safe_name(topic: str) -> str:
+    name = re.sub(r"[^A-Za-z0-9_.-]+", "__", topic.strip("/")) or "topic"
+    return name
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from flight.log import read_log
+
+    log = read_log(args.file)
+    out_dir: Path = args.csv or args.parquet
+    kind = "csv" if args.csv else "parquet"
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise QrbpError(f"{out_dir}: cannot create output folder ({err.strerror})") from err
+    frames = [(_safe_name(t), lambda t=t: log.topics[t]) for t in log.topics]
+    frames += [(f"normalized_{g}", lambda g=g: log.normalized(g)) for g in log.normalized_groups()]
+    written = 0
+    for name, get in tqdm(frames, desc="export", unit="table", file=sys.stderr, disable=None):
+        frame = get()
+        if frame is None:
+            continue
+        target = out_dir / f"{name}.{kind}"
+        tmp = target.with_name(target.name + ".tmp")
+        if kind == "csv":
+            frame.to_csv(tmp, index_label="t_s")
+        else:
+            frame.rename(columns=str).to_parquet(tmp)
+        tmp.replace(target)
+        written += 1
+    print(f"wrote {written} {kind} files to {out_dir}", file=sys.stderr)
+    return 0
+
+
+def _short(value: Any, width: int = 48) -> str:
+    text = json.dumps(_clean(value))
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    from flight.log import read_log
+    from flight.log.compare import compare, overlay_figure
+
+    a, b = read_log(args.a), read_log(args.b)
+    result = compare(a, b)
+    if args.out is not None:
+        from flight.log.plots import render_html, render_png
+
+        suffix = args.out.suffix.lower()
+        if suffix not in (".png", ".html"):
+            raise QrbpError(f"--out {args.out}: expected a .png or .html file name")
+        (render_png if suffix == ".png" else render_html)(overlay_figure(a, b), args.out)
+        result["plot"] = str(args.out)
+    if args.json:
+        _print_json(result)
+        return 0
+    width = max(len(k) for k in result["metrics"]) if result["metrics"] else 10
+    print(f"{'metric':{width}s}  {'A':>12s}  {'B':>12s}  {'B - A':>12s}")
+    for key, row in result["metrics"].items():
+        cells = [
+            f"{v:12.4g}" if isinstance(v, float | int) else f"{'-':>12s}"
+            for v in (row["a"], row["b"], row["diff"])
+        ]
+        print(f"{key:{width}s}  " + "  ".join(cells))
+    if result["parameters_changed"]:
+        print(f"{len(result['parameters_changed'])} parameters differ:")
+        for name, (va, vb) in list(result["parameters_changed"].items())[:50]:
+            print(f"  {name}: {_short(va)} -> {_short(vb)}")
+    return 0

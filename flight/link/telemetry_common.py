@@ -1,0 +1,51 @@
+"""Pieces both Vehicle backends share: subscriber lists and SYS_STATUS interpretation."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from flight.link.px4 import SYS_STATUS_PREARM_CHECK
+from flight.link.vehicle import Telemetry
+
+
+class Subscribers:
+    """Thread-safe callback list; a failing callback is counted, never kills the receive thread."""
+
+    def __init__(self) -> None:
+        self._callbacks: list[Callable[[Telemetry], None]] = []
+        self._lock = threading.Lock()
+        self.errors = 0
+        self.last_error: Exception | None = None
+
+    def add(self, callback: Callable[[Telemetry], None]) -> Callable[[], None]:
+        with self._lock:
+            self._callbacks.append(callback)
+
+        def unsubscribe() -> None:
+            with self._lock:
+                if callback in self._callbacks:
+                    self._callbacks.remove(callback)
+
+        return unsubscribe
+
+    def publish(self, sample: Telemetry) -> None:
+        with self._lock:
+            callbacks = list(self._callbacks)
+        for cb in callbacks:
+            try:
+                cb(sample)
+            except Exception as err:  # noqa: BLE001 - subscriber bugs must not stop telemetry
+                self.errors += 1
+                self.last_error = err
+
+
+def sensors_ok_from_sys_status(sys_status: Any) -> bool:
+    """True when every present and enabled sensor (pre-arm bit aside) reports healthy."""
+    if sys_status is None:
+        return False
+    mask = (
+        sys_status.onboard_control_sensors_present & sys_status.onboard_control_sensors_enabled
+    ) & ~SYS_STATUS_PREARM_CHECK
+    return (sys_status.onboard_control_sensors_health & mask) == mask

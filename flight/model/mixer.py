@@ -73,10 +73,10 @@ class MomentChannel:
         m_lo, m_hi = self._monotonic_branch()
         self.m_range = (m_lo, m_hi)
         grid = np.linspace(m_lo, m_hi, 4001)
-        self._u_grid = np.polynomial.polynomial.polyval(grid, self.coeffs)
+        self.u_grid = np.polynomial.polynomial.polyval(grid, self.coeffs)
         # zero input must give zero moment: shift by the map's own zero crossing M0 = U^-1(0)
-        self.m0 = float(np.interp(0.0, self._u_grid, grid))
-        self._m_grid = grid - self.m0
+        self.m0 = float(np.interp(0.0, self.u_grid, grid))
+        self.m_grid = grid - self.m0
 
     def _monotonic_branch(self) -> tuple[float, float]:
         d = np.polynomial.polynomial.polyder(self.coeffs)
@@ -89,13 +89,13 @@ class MomentChannel:
     def moment_nm(self, u: float) -> float:
         if self.linear:
             return u / self.slope
-        return float(np.interp(u, self._u_grid, self._m_grid))
+        return float(np.interp(u, self.u_grid, self.m_grid))
 
     def input_for(self, moment_nm: float) -> float:
         """Inverse (the map itself without its constant): for tests and calibrations."""
         if self.linear:
             return moment_nm * self.slope
-        return float(np.interp(moment_nm, self._m_grid, self._u_grid))
+        return float(np.interp(moment_nm, self.m_grid, self.u_grid))
 
 
 class PixhawkMixer:
@@ -116,6 +116,9 @@ class PixhawkMixer:
         self.t_max = self.rotor.thrust_max_n
         self.u_start = self.rotor.u1_of_total_thrust_coeffs[0]
 
+    def mix(self, inputs: ActuatorInputs) -> MixerOutput:
+        return self.mix_reference(inputs)
+
     def wrench_of_inputs(self, inputs: ActuatorInputs) -> NDArray[np.float64]:
         """Requested [T, M_x^P, M_y^P, M_z^P] of (clipped) inputs."""
         u = inputs.clipped()
@@ -123,7 +126,8 @@ class PixhawkMixer:
         mx, my, mz = (ch.moment_nm(v) for ch, v in zip(self.channels, (u.u2, u.u3, u.u4)))
         return np.array([t, mx, my, mz])
 
-    def mix(self, inputs: ActuatorInputs) -> MixerOutput:
+    def mix_reference(self, inputs: ActuatorInputs) -> MixerOutput:
+        """Pure numpy mixer (the reference of the compiled one in ``flight.sim``)."""
         sat: list[str] = []
         lo, hi = U_MOMENT_RANGE
         raw = inputs.as_array()

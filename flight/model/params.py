@@ -58,6 +58,8 @@ class AeroParams:
     broadside_cd: float
     biplane_interference: float
     slipstream_factor: float
+    force_scale: float = 1.0
+    """Multiplies every wing force (uncertainty studies; not in the TOML)."""
 
 
 @dataclass(frozen=True)
@@ -156,12 +158,12 @@ class VehicleParams:
     def scaled(self, mass: float = 1.0, inertia: float = 1.0, aero: float = 1.0) -> VehicleParams:
         """A copy with mass, inertia and aerodynamic forces scaled (uncertainty studies).
 
-        ``aero`` scales the dynamic pressure (all wing forces) through the air density.
+        ``aero`` scales every wing force (``AeroParams.force_scale``).
         """
         for label, value in (("mass", mass), ("inertia", inertia), ("aero", aero)):
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(f"{label} scale factor: expected a positive number, got {value}")
-        new_aero = replace(self.aero, air_density_kg_m3=self.aero.air_density_kg_m3 * aero)
+        new_aero = replace(self.aero, force_scale=self.aero.force_scale * aero)
         return replace(
             self,
             mass_kg=self.mass_kg * mass,

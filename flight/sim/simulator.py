@@ -1,0 +1,363 @@
+"""Fixed-step simulator of the QRBP on its stands: one vehicle (:class:`Simulator`) or many
+(:class:`BatchSimulator`).
+
+Integration: classic RK4 at ``physics_hz`` (default 1 kHz) with the motor commands held over the
+step (zero-order hold, as the ESCs see PWM). Why RK4: the stiffest modes are the rotor lag
+(1 / 20 ms = 50 /s), the ground contact (~60 rad/s) and the smoothed friction (~500 /s at most);
+with dt = 1 ms every |lambda dt| <= 0.5, well inside RK4's stability region (2.8), and its
+4th-order accuracy keeps the energy drift of torque-free motion below 1e-9 per second (tested),
+where semi-implicit Euler would need a much smaller step for the same quaternion/energy accuracy.
+The quaternion is renormalized after each step. The derivative is compiled with numba.
+
+The Pixhawk side runs when inputs arrive: :class:`flight.model.mixer.PixhawkMixer` turns U1..U4 into
+the four motor commands (what ``motor_outputs()`` reports); the ESC/motor curve, the lag, the
+battery sag and the aerodynamics run inside the physics step.
+
+``estimate()`` is what PX4's estimator would publish (vehicle_odometry with motion capture):
+samples every 1 / ``rate_hz`` of simulated time, each the truth ``delay_s`` earlier plus white noise;
+noise sample k depends only on (seed, k), so results are identical for a seed whatever the call
+pattern.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flight.errors import ConfigError
+from flight.model.mixer import MixerOutput
+from flight.model.params import VehicleParams, load_vehicle
+from flight.sim import _kernel as k
+from flight.sim.mixing import CompiledMixer
+from flight.sim.packing import (
+    STAND_JOINTS,
+    build_geometry,
+    initial_state,
+    pack_params,
+    stand_code,
+)
+from flight.types import ActuatorInputs, StateEstimate
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """PX4-like state estimate: publication rate, latency and noise (1 sigma)."""
+
+    rate_hz: float = 250.0
+    delay_s: float = 0.005
+    pos_noise_m: float = 0.002
+    vel_noise_m_s: float = 0.01
+    att_noise_rad: float = 0.003
+    rate_noise_rad_s: float = 0.01
+
+    def noiseless(self) -> EstimatorConfig:
+        return EstimatorConfig(self.rate_hz, self.delay_s, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class TruthState:
+    """True state of the vehicle (NED relative to the start point, body FRD)."""
+
+    t_s: float
+    pos_ned_m: Array
+    vel_ned_m_s: Array
+    q_wxyz: Array
+    omega_frd_rad_s: Array
+    rotor_thrust_n: Array
+    battery_charge: float
+
+
+@dataclass(frozen=True)
+class LoadCells:
+    """What load cells on each rotor read on the thrust stand.
+
+    ``thrust_n``: thrust of each rotor (along +x body); ``torque_nm``: its reaction torque on the
+    vehicle about z^P (= -x body, the axis of M_z^P), signed: + for rotors 1 and 2.
+    """
+
+    t_s: float
+    thrust_n: Array
+    torque_nm: Array
+
+
+@dataclass
+class _NoiseStream:
+    """Deterministic noise rows by sample index, generated in blocks."""
+
+    seed: int
+    block: int = 1024
+    _cache: dict[int, Array] = field(default_factory=dict)
+
+    def row(self, index: int) -> Array:
+        b = index // self.block
+        if b not in self._cache:
+            rng = np.random.default_rng([self.seed, b])
+            self._cache = {b: rng.standard_normal((self.block, 12))}
+        return self._cache[b][index % self.block]
+
+
+def _scaled(params: VehicleParams, mass: float, inertia: float, aero: float) -> VehicleParams:
+    if (mass, inertia, aero) == (1.0, 1.0, 1.0):
+        return params
+    return params.scaled(mass=mass, inertia=inertia, aero=aero)
+
+
+class Simulator:
+    """One QRBP on a stand.
+
+    Parameters
+    ----------
+    params
+        Vehicle parameters (default ``load_vehicle()``).
+    stand
+        "free", "thrust" (clamped), "gimbal-long", "gimbal-rollyaw", "pendulum", "pendulum-wood".
+    seed
+        Seeds the sensor noise; same seed, same result.
+    physics_hz
+        RK4 rate.
+    mass_scale, inertia_scale, aero_scale
+        Multiply the vehicle's mass, inertia and wing forces (uncertainty studies).
+    estimator
+        Rate, delay and noise of ``estimate()``.
+    """
+
+    def __init__(
+        self,
+        params: VehicleParams | None = None,
+        stand: str = "free",
+        seed: int = 0,
+        physics_hz: float = 1000.0,
+        *,
+        mass_scale: float = 1.0,
+        inertia_scale: float = 1.0,
+        aero_scale: float = 1.0,
+        estimator: EstimatorConfig | None = None,
+        yaw_rad: float = 0.0,
+    ) -> None:
+        stand_code(stand)
+        if not (math.isfinite(physics_hz) and 50.0 <= physics_hz <= 100_000.0):
+            raise ConfigError(f"physics_hz {physics_hz}: expected 50..100000 Hz")
+        base = params if params is not None else load_vehicle()
+        self.params = _scaled(base, mass_scale, inertia_scale, aero_scale)
+        self.stand = stand
+        self.seed = int(seed)
+        self.physics_hz = float(physics_hz)
+        self.dt_s = 1.0 / self.physics_hz
+        self.estimator = estimator or EstimatorConfig()
+        self._geometry = build_geometry(self.params)
+        self._kargs = self._geometry.kernel_args()
+        self._p = pack_params(self.params, stand)
+        self.mixer = CompiledMixer(self.params, self._p)
+        self._x = initial_state(self.params, yaw_rad)
+        self._steps = 0
+        self._commands = np.zeros(4)
+        self._last_mix = self.mixer.mix(ActuatorInputs.zero())
+        self._noise = _NoiseStream(self.seed)
+        self._est_period_steps = max(1, round(self.physics_hz / self.estimator.rate_hz))
+        self._delay_steps = round(self.estimator.delay_s * self.physics_hz)
+        self._snapshots: dict[int, tuple[float, Array]] = {}
+        self._snap(0)
+        self._pivot_ned = self._x[k.X_POS : k.X_POS + 3] + self._rotation() @ np.array(
+            STAND_JOINTS[stand].pivot_frd_m
+        )
+
+    # ---- time and stepping
+    @property
+    def t_s(self) -> float:
+        return self._steps * self.dt_s
+
+    def step(self, inputs: ActuatorInputs, duration_s: float) -> MixerOutput:
+        """Apply ``inputs`` through the Pixhawk mixer and integrate ``duration_s`` (rounded to
+        whole physics steps). Non-finite inputs stop the motors (PX4 refuses them)."""
+        if duration_s < 0 or not math.isfinite(duration_s):
+            raise ValueError(f"duration_s must be finite and >= 0, got {duration_s}")
+        if not inputs.is_finite():
+            inputs = ActuatorInputs.zero()
+        self._last_mix = self.mixer.mix(inputs)
+        self._commands = np.ascontiguousarray(self._last_mix.commands, dtype=float)
+        self.advance(round(duration_s * self.physics_hz))
+        return self._last_mix
+
+    def set_motor_commands(self, commands: Array, duration_s: float) -> None:
+        """Bypass the mixer (PX4 actuator test): hold ``commands`` (4, 0..1) for ``duration_s``."""
+        c = np.clip(np.asarray(commands, dtype=float), 0.0, 1.0)
+        self._commands = np.ascontiguousarray(c)
+        self.advance(round(duration_s * self.physics_hz))
+
+    def advance(self, n_steps: int) -> None:
+        """Integrate ``n_steps`` physics steps, snapshotting for the estimator on its grid."""
+        period = self._est_period_steps
+        remaining = int(n_steps)
+        while remaining > 0:
+            to_snap = period - (self._steps % period)
+            n = min(remaining, to_snap)
+            k.rk4_steps(  # type: ignore[call-arg]
+                self._p, self._x, self._commands, *self._kargs, self._geometry.feet, self.dt_s, n
+            )
+            self._steps += n
+            remaining -= n
+            if self._steps % period == 0:
+                self._snap(self._steps)
+
+    def _snap(self, step: int) -> None:
+        self._snapshots[step] = (step * self.dt_s, self._x.copy())
+        horizon = step - self._delay_steps - 2 * self._est_period_steps
+        for old in [s for s in self._snapshots if s < horizon]:
+            del self._snapshots[old]
+
+    # ---- outputs
+    def _rotation(self) -> Array:
+        r = np.empty((3, 3))
+        k.quat_to_rot(self._x[k.X_Q : k.X_Q + 4], r)
+        return r
+
+    def truth(self) -> TruthState:
+        x = self._x
+        return TruthState(
+            t_s=self.t_s,
+            pos_ned_m=x[k.X_POS : k.X_POS + 3].copy(),
+            vel_ned_m_s=x[k.X_VEL : k.X_VEL + 3].copy(),
+            q_wxyz=x[k.X_Q : k.X_Q + 4].copy(),
+            omega_frd_rad_s=x[k.X_W : k.X_W + 3].copy(),
+            rotor_thrust_n=self.rotor_thrust_n(),
+            battery_charge=float(x[k.X_CHARGE]),
+        )
+
+    def estimate(self) -> StateEstimate:
+        """Latest published estimate: truth ``delay_s`` old, sampled at ``rate_hz``, with noise."""
+        period = self._est_period_steps
+        newest = (self._steps - self._delay_steps) // period * period
+        newest = max(newest, 0)
+        t_valid, x = self._snapshots.get(newest, (self.t_s, self._x))
+        cfg = self.estimator
+        n = self._noise.row(newest // period)
+        # attitude noise: a small random rotation on the body side, q * (1, e / 2)
+        e0, e1, e2 = 0.5 * cfg.att_noise_rad * n[6:9]
+        qw, qx, qy, qz = x[k.X_Q : k.X_Q + 4]
+        q = np.array(
+            [
+                qw - qx * e0 - qy * e1 - qz * e2,
+                qx + qw * e0 + qy * e2 - qz * e1,
+                qy + qw * e1 - qx * e2 + qz * e0,
+                qz + qw * e2 + qx * e1 - qy * e0,
+            ]
+        )
+        q /= math.sqrt(q @ q)
+        return StateEstimate(
+            t_s=t_valid,
+            pos_ned_m=x[k.X_POS : k.X_POS + 3] + cfg.pos_noise_m * n[0:3],
+            vel_ned_m_s=x[k.X_VEL : k.X_VEL + 3] + cfg.vel_noise_m_s * n[3:6],
+            q_wxyz=q,
+            omega_frd_rad_s=x[k.X_W : k.X_W + 3] + cfg.rate_noise_rad_s * n[9:12],
+        )
+
+    def motor_outputs(self) -> Array:
+        """The four normalized motor commands after the Pixhawk mixer (0..1)."""
+        return self._commands.copy()
+
+    def last_mix(self) -> MixerOutput:
+        return self._last_mix
+
+    def rotor_thrust_n(self) -> Array:
+        n = self._x[k.X_N : k.X_N + 4]
+        return self._p[k.P_TREF] * n * n
+
+    def load_cells(self) -> LoadCells:
+        t = self.rotor_thrust_n()
+        torque = self.params.rotor_spins() * self.params.rotor_model.torque_to_thrust_m * t
+        return LoadCells(self.t_s, t, torque)
+
+    def battery_v(self) -> float:
+        v, _ = k.bus_state(self._p, self._x)
+        return float(v)
+
+    def ground_contact(self) -> bool:
+        """True when any contact point touches the ground (free flight only)."""
+        if self.stand != "free":
+            return False
+        r = self._rotation()
+        z = self._x[k.X_POS + 2] + (r[2] @ self._geometry.feet.T)
+        return bool(np.any(z >= self._p[k.P_GROUND_Z]))
+
+    @property
+    def ground_z_m(self) -> float:
+        """NED z of the ground plane (the start point is the centre of mass at rest on it)."""
+        return float(self._p[k.P_GROUND_Z])
+
+
+class BatchSimulator:
+    """N vehicles stepped at once (Monte Carlo). Free flight or one stand for all.
+
+    ``mass_scale``, ``inertia_scale``, ``aero_scale`` are arrays of N factors (or scalars).
+    ``step(inputs, duration_s)`` takes (N, 4) arrays of U1..U4 (or N ActuatorInputs).
+    """
+
+    def __init__(
+        self,
+        n: int,
+        params: VehicleParams | None = None,
+        stand: str = "free",
+        seed: int = 0,
+        physics_hz: float = 1000.0,
+        *,
+        mass_scale: float | Array = 1.0,
+        inertia_scale: float | Array = 1.0,
+        aero_scale: float | Array = 1.0,
+    ) -> None:
+        if n < 1:
+            raise ConfigError(f"batch size {n}: expected >= 1")
+        base = params if params is not None else load_vehicle()
+        ms = np.broadcast_to(np.asarray(mass_scale, dtype=float), (n,))
+        js = np.broadcast_to(np.asarray(inertia_scale, dtype=float), (n,))
+        as_ = np.broadcast_to(np.asarray(aero_scale, dtype=float), (n,))
+        self.vehicles = [_scaled(base, ms[i], js[i], as_[i]) for i in range(n)]
+        self.stand = stand
+        self.seed = seed
+        self.dt_s = 1.0 / physics_hz
+        self.physics_hz = physics_hz
+        self._geometry = build_geometry(base)
+        self._kargs = self._geometry.kernel_args()
+        self._p = np.stack([pack_params(v, stand) for v in self.vehicles])
+        self._mixers = [CompiledMixer(v, self._p[i]) for i, v in enumerate(self.vehicles)]
+        self._x = np.stack([initial_state(v) for v in self.vehicles])
+        self._u = np.zeros((n, 4))
+        self._steps = 0
+
+    @property
+    def n(self) -> int:
+        return self._x.shape[0]
+
+    @property
+    def t_s(self) -> float:
+        return self._steps * self.dt_s
+
+    def step(self, inputs: Array | list[ActuatorInputs], duration_s: float) -> None:
+        rows = [
+            i if isinstance(i, ActuatorInputs) else ActuatorInputs(*map(float, i)) for i in inputs
+        ]
+        if len(rows) != self.n:
+            raise ValueError(f"expected {self.n} inputs, got {len(rows)}")
+        for v, (mixer, u) in enumerate(zip(self._mixers, rows)):
+            self._u[v] = mixer.mix(u if u.is_finite() else ActuatorInputs.zero()).commands
+        n = round(duration_s * self.physics_hz)
+        k.rk4_batch(  # type: ignore[call-arg]
+            self._p, self._x, self._u, *self._kargs, self._geometry.feet, self.dt_s, n
+        )
+        self._steps += n
+
+    def positions_ned_m(self) -> Array:
+        return self._x[:, k.X_POS : k.X_POS + 3].copy()
+
+    def velocities_ned_m_s(self) -> Array:
+        return self._x[:, k.X_VEL : k.X_VEL + 3].copy()
+
+    def quaternions_wxyz(self) -> Array:
+        return self._x[:, k.X_Q : k.X_Q + 4].copy()
+
+    def rates_frd_rad_s(self) -> Array:
+        return self._x[:, k.X_W : k.X_W + 3].copy()

@@ -1,0 +1,362 @@
+"""Closed-loop numerical simulation: a FlightController flies a Trajectory on the flight model.
+
+``run_simulation(profile="hover", controller=None, ...) -> SimResult``. No network, no threads:
+the controller ticks at ``controller_rate_hz`` on simulated time, sees ``Simulator.estimate()``
+and its U1..U4 go through the Pixhawk mixer into the 1 kHz physics.
+
+Controller selection is in :func:`resolve_controller` (the one place): ``"baseline"`` is the plain
+cascaded controller of :mod:`flight.sim.baseline`; any other name goes to CONTROL's
+``flight.control.build_controller(name=...)``. ``controller=None`` means :data:`DEFAULT_CONTROLLER`.
+
+Metrics (positions NED metres relative to the start point):
+
+- ``rms_m``: RMS of truth position minus commanded position per axis over the run;
+- ``max_abs_pitch_deg``: the largest deviation of the nose from the nose-up hover attitude in the
+  vertical plane of the initial heading, |theta - 90 deg| with theta the longitudinal pitch of
+  eq. 3.33-3.41 (:func:`flight.model.frames.longitudinal_pitch_rad`); this is the "pitch reached
+  about 30 deg" of the thesis's forward flight. ``max_tilt_deg`` is the full angle between the
+  thrust axis and the vertical;
+- ``rms_deg``: RMS of the attitude error in frame P (roll, pitch, yaw of the Pixhawk frame, or the
+  thesis angles against ``attitude_cmd_rad`` when the trajectory commands the attitude);
+- ``controller_tick_us``: wall time of ``controller.update`` per tick (p50, p99).
+"""
+
+from __future__ import annotations
+
+import enum
+import importlib
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from flight.errors import ConfigError
+from flight.model.frames import (
+    longitudinal_pitch_rad,
+    quat_to_euler_zyx,
+    quat_to_p_euler,
+    tilt_from_hover_rad,
+)
+from flight.model.params import VehicleParams
+from flight.sim.simulator import EstimatorConfig, Simulator
+from flight.types import ActuatorInputs, FlightController, Setpoint, Trajectory
+
+Array = NDArray[np.float64]
+
+DEFAULT_CONTROLLER = "baseline"
+"""Controller used when none is named (CONTROL switches this to "mrac" when it is the default)."""
+
+DIVERGED_POS_M = 100.0
+DIVERGED_RATE_RAD_S = 60.0
+CRASH_SPEED_M_S = 2.0
+CRASH_TILT_RAD = math.radians(60.0)
+
+
+class SimStatus(enum.Enum):
+    """How a simulation ended; ``reason`` is a readable sentence."""
+
+    COMPLETED = "completed"
+    DIVERGED = "diverged"
+    CRASHED = "crashed"
+    CONTROLLER_ERROR = "controller_error"
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Time history and outcome of one closed-loop simulation (arrays: one row per tick)."""
+
+    status: SimStatus
+    reason: str
+    profile: str
+    controller: str
+    stand: str
+    seed: int
+    t_s: Array
+    pos_ned_m: Array
+    vel_ned_m_s: Array
+    q_wxyz: Array
+    omega_frd_rad_s: Array
+    pos_sp_ned_m: Array
+    inputs_u: Array
+    motor_outputs: Array
+    rotor_thrust_n: Array
+    battery_v: Array
+    tick_us: Array
+    modes: tuple[str, ...]
+    attitude_cmd_rad: Array
+    wall_s: float
+    params: VehicleParams = field(repr=False)
+
+    @property
+    def sim_s(self) -> float:
+        return float(self.t_s[-1]) if len(self.t_s) else 0.0
+
+    def rms_m(self) -> dict[str, float]:
+        err = self.pos_ned_m - self.pos_sp_ned_m
+        rms = np.sqrt(np.mean(err**2, axis=0)) if len(err) else np.zeros(3)
+        return {"x": float(rms[0]), "y": float(rms[1]), "z": float(rms[2])}
+
+    def pitch_from_hover_deg(self) -> Array:
+        return np.array(
+            [abs(math.degrees(longitudinal_pitch_rad(q) - math.pi / 2)) for q in self.q_wxyz]
+        )
+
+    def rms_deg(self) -> dict[str, float]:
+        errs = []
+        for q, cmd in zip(self.q_wxyz, self.attitude_cmd_rad):
+            if np.all(np.isfinite(cmd)):
+                ang = np.array(quat_to_euler_zyx(q)) - cmd
+            else:
+                ang = np.array(quat_to_p_euler(q))
+            errs.append(np.degrees(np.angle(np.exp(1j * ang))))
+        e = np.array(errs) if errs else np.zeros((1, 3))
+        rms = np.sqrt(np.mean(e**2, axis=0))
+        return {"roll": float(rms[0]), "pitch": float(rms[1]), "yaw": float(rms[2])}
+
+    def switches(self) -> int:
+        return sum(1 for a, b in zip(self.modes, self.modes[1:]) if a != b)
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON object of ``qrbp simulate --json`` (keys of issue 2)."""
+        tick = self.tick_us if len(self.tick_us) else np.zeros(1)
+        final = self.pos_ned_m[-1] if len(self.pos_ned_m) else np.zeros(3)
+        out: dict[str, Any] = {
+            "sim_s": round(self.sim_s, 6),
+            "wall_s": round(self.wall_s, 4),
+            "status": self.status.value,
+            "reason": self.reason,
+            "profile": self.profile,
+            "controller": self.controller,
+            "stand": self.stand,
+            "seed": self.seed,
+            "rms_m": {k: round(v, 5) for k, v in self.rms_m().items()},
+            "max_abs_pitch_deg": round(float(np.max(self.pitch_from_hover_deg(), initial=0.0)), 3),
+            "max_tilt_deg": round(
+                max((math.degrees(tilt_from_hover_rad(q)) for q in self.q_wxyz), default=0.0), 3
+            ),
+            "final_pos_m": {"x": float(final[0]), "y": float(final[1]), "z": float(final[2])},
+            "controller_tick_us": {
+                "p50": round(float(np.percentile(tick, 50)), 2),
+                "p99": round(float(np.percentile(tick, 99)), 2),
+            },
+            "rms_deg": {k: round(v, 4) for k, v in self.rms_deg().items()},
+            "realtime_factor": round(self.sim_s / self.wall_s, 2) if self.wall_s > 0 else None,
+        }
+        if any(self.modes):
+            out["switches"] = self.switches()
+        return out
+
+
+def resolve_controller(
+    name: str | None, rate_hz: float, params: VehicleParams, **options: Any
+) -> FlightController:
+    """The one place that maps a controller name to a FlightController."""
+    name = name or DEFAULT_CONTROLLER
+    if name == "baseline":
+        from flight.sim.baseline import build_baseline
+
+        return build_baseline(rate_hz=rate_hz, params=params)
+    control = importlib.import_module("flight.control")
+    factory = getattr(control, "build_controller", None)
+    if factory is None:
+        raise ConfigError(
+            f"controller {name!r}: flight.control.build_controller is not available; "
+            "use --controller baseline"
+        )
+    return factory(name=name, rate_hz=rate_hz, **options)  # type: ignore[no-any-return]
+
+
+def _trajectory(profile: str | Trajectory) -> tuple[str, Trajectory]:
+    if isinstance(profile, str):
+        from flight.trajectory.profiles import get_profile
+
+        return profile, get_profile(profile)
+    return getattr(profile, "name", type(profile).__name__), profile
+
+
+def run_simulation(
+    profile: str | Trajectory = "hover",
+    controller: str | FlightController | None = None,
+    seed: int = 0,
+    stand: str = "free",
+    controller_rate_hz: float = 100.0,
+    *,
+    mass_scale: float = 1.0,
+    inertia_scale: float = 1.0,
+    aero_scale: float = 1.0,
+    params: VehicleParams | None = None,
+    physics_hz: float = 1000.0,
+    estimator: EstimatorConfig | None = None,
+    extra_s: float = 0.0,
+    progress: Callable[[float, float], None] | None = None,
+    controller_options: dict[str, Any] | None = None,
+) -> SimResult:
+    """Fly ``profile`` with ``controller`` on the simulated vehicle; never raises for a bad flight
+    (the status says what happened), only for bad arguments (ConfigError)."""
+    if not (math.isfinite(controller_rate_hz) and 1.0 <= controller_rate_hz <= physics_hz):
+        raise ConfigError(f"controller rate {controller_rate_hz} Hz: expected 1..{physics_hz} Hz")
+    sim = Simulator(
+        params,
+        stand=stand,
+        seed=seed,
+        physics_hz=physics_hz,
+        mass_scale=mass_scale,
+        inertia_scale=inertia_scale,
+        aero_scale=aero_scale,
+        estimator=estimator,
+    )
+    name, traj = _trajectory(profile)
+    # the controller knows the nominal vehicle, not the scaled one
+    nominal = _nominal(params)
+    if isinstance(controller, str) or controller is None:
+        ctrl = resolve_controller(
+            controller, controller_rate_hz, nominal, **(controller_options or {})
+        )
+        ctrl_name = controller or DEFAULT_CONTROLLER
+    else:
+        ctrl = controller
+        ctrl_name = type(controller).__name__
+    return _fly(sim, ctrl, ctrl_name, name, traj, controller_rate_hz, extra_s, progress)
+
+
+def _nominal(params: VehicleParams | None) -> VehicleParams:
+    if params is not None:
+        return params
+    from flight.model.params import load_vehicle
+
+    return load_vehicle()
+
+
+@dataclass
+class _History:
+    rows: dict[str, list[Any]] = field(default_factory=dict)
+
+    def add(self, **values: Any) -> None:
+        for key, v in values.items():
+            self.rows.setdefault(key, []).append(v)
+
+    def array(self, key: str, width: int) -> Array:
+        v = self.rows.get(key, [])
+        return np.array(v, dtype=float).reshape(len(v), width) if v else np.zeros((0, width))
+
+
+def _fly(
+    sim: Simulator,
+    ctrl: FlightController,
+    ctrl_name: str,
+    profile_name: str,
+    traj: Trajectory,
+    rate_hz: float,
+    extra_s: float,
+    progress: Callable[[float, float], None] | None,
+) -> SimResult:
+    dt = 1.0 / rate_hz
+    n_ticks = int(math.floor((traj.duration_s + extra_s) / dt + 1e-9)) + 1
+    hist = _History()
+    modes: list[str] = []
+    status, reason = SimStatus.COMPLETED, "flew the whole trajectory"
+    airborne = False
+    wall0 = time.perf_counter()
+    ctrl.reset(sim.estimate())
+    for i in range(n_ticks):
+        t = i * dt
+        est = sim.estimate()
+        sp = traj.sample(min(t, traj.duration_s))
+        t0 = time.perf_counter_ns()
+        try:
+            out = ctrl.update(est, sp)
+        except Exception as err:  # a controller bug ends the flight safely, reported
+            sim.step(ActuatorInputs.zero(), 0.0)
+            status, reason = (
+                SimStatus.CONTROLLER_ERROR,
+                f"controller raised {type(err).__name__}: {err}",
+            )
+            break
+        tick_us = (time.perf_counter_ns() - t0) / 1000.0
+        truth = sim.truth()
+        _record(hist, truth, sp, out.inputs, sim, tick_us)
+        modes.append(str(out.diagnostics.get("mode", "")) if out.diagnostics else "")
+        ended = _check(sim, truth, airborne)
+        airborne = airborne or not sim.ground_contact()
+        if ended is not None:
+            status, reason = ended
+            break
+        sim.step(out.inputs, dt)
+        if progress is not None and i % 100 == 0:
+            progress(t, traj.duration_s + extra_s)
+    sim.step(ActuatorInputs.zero(), 0.0)  # safe state: motors stopped
+    wall = time.perf_counter() - wall0
+    att = hist.array("att_cmd", 3)
+    return SimResult(
+        status=status,
+        reason=reason,
+        profile=profile_name,
+        controller=ctrl_name,
+        stand=sim.stand,
+        seed=sim.seed,
+        t_s=np.array(hist.rows.get("t", []), dtype=float),
+        pos_ned_m=hist.array("pos", 3),
+        vel_ned_m_s=hist.array("vel", 3),
+        q_wxyz=hist.array("q", 4),
+        omega_frd_rad_s=hist.array("w", 3),
+        pos_sp_ned_m=hist.array("sp", 3),
+        inputs_u=hist.array("u", 4),
+        motor_outputs=hist.array("motors", 4),
+        rotor_thrust_n=hist.array("thrust", 4),
+        battery_v=np.array(hist.rows.get("vbat", []), dtype=float),
+        tick_us=np.array(hist.rows.get("tick", []), dtype=float),
+        modes=tuple(modes),
+        attitude_cmd_rad=att,
+        wall_s=wall,
+        params=sim.params,
+    )
+
+
+def _record(
+    hist: _History, truth: Any, sp: Setpoint, u: ActuatorInputs, sim: Simulator, tick_us: float
+) -> None:
+    att = sp.attitude_cmd_rad if sp.attitude_cmd_rad is not None else (math.nan,) * 3
+    hist.add(
+        t=truth.t_s,
+        pos=truth.pos_ned_m,
+        vel=truth.vel_ned_m_s,
+        q=truth.q_wxyz,
+        w=truth.omega_frd_rad_s,
+        sp=np.asarray(sp.pos_ned_m, dtype=float),
+        u=(u.u1, u.u2, u.u3, u.u4),
+        motors=sim.motor_outputs(),
+        thrust=truth.rotor_thrust_n,
+        vbat=sim.battery_v(),
+        tick=tick_us,
+        att_cmd=att,
+    )
+
+
+def _check(sim: Simulator, truth: Any, airborne: bool) -> tuple[SimStatus, str] | None:
+    x = np.concatenate([truth.pos_ned_m, truth.vel_ned_m_s, truth.omega_frd_rad_s])
+    if not np.all(np.isfinite(x)):
+        return SimStatus.DIVERGED, f"state not finite at t = {truth.t_s:.2f} s"
+    if np.linalg.norm(truth.pos_ned_m) > DIVERGED_POS_M:
+        return (
+            SimStatus.DIVERGED,
+            f"more than {DIVERGED_POS_M:.0f} m from the start at t = {truth.t_s:.2f} s",
+        )
+    if np.linalg.norm(truth.omega_frd_rad_s) > DIVERGED_RATE_RAD_S:
+        return (
+            SimStatus.DIVERGED,
+            f"body rate above {DIVERGED_RATE_RAD_S:.0f} rad/s at t = {truth.t_s:.2f} s",
+        )
+    if sim.stand == "free" and sim.ground_contact():
+        tilt = tilt_from_hover_rad(truth.q_wxyz)
+        speed = float(np.linalg.norm(truth.vel_ned_m_s))
+        if tilt > CRASH_TILT_RAD:
+            return SimStatus.CRASHED, (
+                f"hit the ground tilted {math.degrees(tilt):.0f} deg from upright at t = {truth.t_s:.2f} s"
+            )
+        if airborne and speed > CRASH_SPEED_M_S:
+            return SimStatus.CRASHED, f"hit the ground at {speed:.1f} m/s at t = {truth.t_s:.2f} s"
+    return None

@@ -1,0 +1,197 @@
+"""``qrbp simulate``: closed-loop numerical simulation without any network."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from flight.errors import ConfigError
+from flight.simulate import DEFAULT_CONTROLLER, SimResult, SimStatus, run_simulation
+
+EPILOG = """\
+examples:
+  qrbp simulate                                   # thesis hover (Fig. 5.1), baseline controller
+  qrbp simulate --profile forward --out fwd.csv   # forward step (Fig. 5.3), time history as CSV
+  qrbp simulate --profile hover --json            # one JSON object: rms_m, status, ...
+  qrbp simulate --mass-scale 1.14 --seed 3        # 14 % heavier than the controller believes
+  qrbp simulate --stand pendulum --controller mrac --profile pendulum-balance
+  qrbp simulate --out run.mcap                    # MCAP log (Foxglove, qrbp log)
+
+Positions are NED metres relative to the start point. Exit status: 0 when the flight completed,
+1 when it crashed or diverged, 2 on bad arguments.
+"""
+
+STANDS = ("free", "thrust", "gimbal-long", "gimbal-rollyaw", "pendulum", "pendulum-wood")
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EPILOG
+    parser.add_argument("--profile", default="hover", help="trajectory profile (default: hover)")
+    parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default: 0)")
+    parser.add_argument("--stand", default="free", choices=STANDS, help="stand (default: free)")
+    parser.add_argument(
+        "--controller",
+        default=DEFAULT_CONTROLLER,
+        help=f"controller name: baseline, or one of flight.control (default: {DEFAULT_CONTROLLER})",
+    )
+    parser.add_argument("--mass-scale", type=float, default=1.0, help="true mass / nominal")
+    parser.add_argument("--inertia-scale", type=float, default=1.0, help="true inertia / nominal")
+    parser.add_argument("--aero-scale", type=float, default=1.0, help="wing forces / nominal")
+    parser.add_argument(
+        "--rate", type=float, default=100.0, help="controller rate, Hz (default 100)"
+    )
+    parser.add_argument(
+        "--physics-hz", type=float, default=1000.0, help="physics rate (default 1000)"
+    )
+    parser.add_argument("--out", type=Path, help="write the time history (.csv or .mcap)")
+    parser.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out: Path | None = args.out
+    if out is not None and out.suffix.lower() not in (".csv", ".mcap"):
+        raise ConfigError(f"--out {out}: expected a .csv or .mcap file name")
+    bar = _progress_bar(args.json)
+    try:
+        result = run_simulation(
+            profile=args.profile,
+            controller=args.controller,
+            seed=args.seed,
+            stand=args.stand,
+            controller_rate_hz=args.rate,
+            mass_scale=args.mass_scale,
+            inertia_scale=args.inertia_scale,
+            aero_scale=args.aero_scale,
+            physics_hz=args.physics_hz,
+            progress=bar.update if bar is not None else None,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    if out is not None:
+        if out.suffix.lower() == ".csv":
+            write_csv(result, out)
+        else:
+            write_mcap(result, out)
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_human(summary, out)
+    return 0 if result.status is SimStatus.COMPLETED else 1
+
+
+class _Bar:
+    def __init__(self) -> None:
+        from tqdm import tqdm
+
+        self._bar = tqdm(total=100, unit="%", file=sys.stderr, desc="simulating", leave=False)
+        self._pct = 0
+
+    def update(self, t_s: float, total_s: float) -> None:
+        pct = int(100 * t_s / max(total_s, 1e-9))
+        if pct > self._pct:
+            self._bar.update(pct - self._pct)
+            self._pct = pct
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def _progress_bar(quiet: bool) -> _Bar | None:
+    return None if quiet or not sys.stderr.isatty() else _Bar()
+
+
+def _print_human(s: dict, out: Path | None) -> None:
+    rms = s["rms_m"]
+    print(
+        f"{s['profile']} with {s['controller']} on stand {s['stand']}: {s['status']} ({s['reason']})"
+    )
+    print(
+        f"  simulated {s['sim_s']:.1f} s in {s['wall_s']:.2f} s ({s['realtime_factor']} x real time)"
+    )
+    print(f"  position RMS vs command: x {rms['x']:.3f} m, y {rms['y']:.3f} m, z {rms['z']:.3f} m")
+    print(
+        f"  max pitch from hover {s['max_abs_pitch_deg']:.1f} deg; final position {s['final_pos_m']}"
+    )
+    if out is not None:
+        print(f"  time history written to {out}")
+
+
+CSV_COLUMNS = (
+    ["t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "qw", "qx", "qy", "qz"]
+    + ["p_rad_s", "q_rad_s", "r_rad_s", "x_sp_m", "y_sp_m", "z_sp_m", "u1", "u2", "u3", "u4"]
+    + [f"motor{i}" for i in range(1, 5)]
+    + [f"thrust{i}_n" for i in range(1, 5)]
+    + ["battery_v"]
+)
+
+
+def write_csv(result: SimResult, path: Path) -> None:
+    """Time history as CSV (atomic: temp file + rename)."""
+    table = np.column_stack(
+        [
+            result.t_s,
+            result.pos_ned_m,
+            result.vel_ned_m_s,
+            result.q_wxyz,
+            result.omega_frd_rad_s,
+            result.pos_sp_ned_m,
+            result.inputs_u,
+            result.motor_outputs,
+            result.rotor_thrust_n,
+            result.battery_v,
+        ]
+    )
+    path = path.resolve()
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(CSV_COLUMNS)
+            for row in table:
+                w.writerow([f"{v:.6g}" for v in row])
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_mcap(result: SimResult, path: Path) -> None:
+    """Time history as an MCAP log with LOGS' channel layout (``flight.log.recorder``)."""
+    try:
+        from flight.log.recorder import Recorder
+    except ModuleNotFoundError as err:
+        raise ConfigError(f"--out {path}: MCAP needs flight.log.recorder ({err})") from err
+    meta = {"summary": result.summary(), "config": {"vehicle": result.params.source}}
+    attachments = {}
+    src = Path(result.params.source)
+    if src.is_file():
+        attachments[src.name] = src.read_bytes()
+    with Recorder(path, kind="simulation", metadata=meta, attachments=attachments) as rec:
+        for i, t in enumerate(result.t_s):
+            t = float(t)
+            state = {
+                "pos_ned_m": result.pos_ned_m[i].tolist(),
+                "vel_ned_m_s": result.vel_ned_m_s[i].tolist(),
+                "q_wxyz": result.q_wxyz[i].tolist(),
+                "omega_frd_rad_s": result.omega_frd_rad_s[i].tolist(),
+            }
+            rec.write("/truth", t, state)
+            rec.write("/reference", t, {"pos_ned_m": result.pos_sp_ned_m[i].tolist()})
+            rec.write(
+                "/command",
+                t,
+                {"u": result.inputs_u[i].tolist(), "motors": result.motor_outputs[i].tolist()},
+            )
+            rec.write("/battery", t, {"voltage_v": float(result.battery_v[i])})
+            rec.write_pose(t, result.pos_ned_m[i], result.q_wxyz[i])

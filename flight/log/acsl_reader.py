@@ -51,23 +51,35 @@ def looks_like_acsl(head: bytes) -> bool:
 
 def _locate(path: Path) -> tuple[Path | None, Path | None, Path]:
     """(controller_log, mocap_log, run folder) from any of the accepted paths."""
+    is_mocap = False
     if path.is_dir():
         ctrl = next(iter(sorted(path.glob("controller_log.log"))), None) or next(
             iter(sorted(path.glob("*/controller_log.log"))), None
         )
-    elif path.name == "mocap_log.log":
-        ctrl = next(iter(sorted(path.parent.glob("*/controller_log.log"))), None)
     else:
-        ctrl = path
+        is_mocap = _tag(path) == b"MocapTag"
+        ctrl = (
+            next(iter(sorted(path.parent.glob("*/controller_log.log"))), None) if is_mocap else path
+        )
     base = ctrl.parent if ctrl is not None else (path if path.is_dir() else path.parent)
     mocap = None
     for folder in (base, base.parent):
         if (folder / "mocap_log.log").is_file():
             mocap = folder / "mocap_log.log"
             break
-    if path.name == "mocap_log.log":
+    if is_mocap:
         mocap = path
     return ctrl, mocap, base
+
+
+def _tag(path: Path) -> bytes:
+    """The tag of the first line (``LogDataTag`` for the controller log, ``MocapTag`` for mocap)."""
+    try:
+        with path.open("rb") as fh:
+            m = LINE_RE.match(fh.readline())
+    except OSError as err:
+        raise LogFormatError(f"{path}: cannot read ({err.strerror})") from err
+    return m.group(2) if m else b""
 
 
 def _parse(path: Path) -> pd.DataFrame:

@@ -285,7 +285,12 @@ def render_png(fig: Figure, out: Path) -> None:
 
 
 def render_html(fig: Figure, out: Path) -> None:
-    """Interactive plotly page (self-contained) saved atomically."""
+    """Interactive plotly page (self-contained) saved atomically.
+
+    Traces and shapes are plain dicts written with ``validate=False``: plotly's per-property
+    validation would otherwise dominate the time for long logs with many mode changes.
+    """
+    import plotly.io as pio
     from plotly.subplots import make_subplots
 
     cols = _layout(fig)
@@ -295,38 +300,66 @@ def render_html(fig: Figure, out: Path) -> None:
         for r in range(rows)
         for c in range(fig.columns)
     ]
-    pfig = make_subplots(
+    layout = make_subplots(
         rows=rows, cols=fig.columns, shared_xaxes=True, subplot_titles=titles, vertical_spacing=0.03
-    )
-    colors = _mode_colors(fig)
+    ).layout.to_plotly_json()
+    data: list[dict[str, object]] = []
     for c, panels in enumerate(cols):
         for r, p in enumerate(panels):
+            n = r * fig.columns + c + 1
+            axis = "" if n == 1 else str(n)
             for s in p.series:
-                pfig.add_scattergl(
-                    x=s.t_s,
-                    y=s.values,
-                    name=f"{p.title}: {s.label}",
-                    line={"color": s.color, "width": 1},
-                    row=r + 1,
-                    col=c + 1,
-                    showlegend=False,
+                data.append(
+                    {
+                        "type": "scattergl",
+                        "x": s.t_s.tolist(),
+                        "y": s.values.tolist(),
+                        "name": f"{p.title}: {s.label}",
+                        "line": {
+                            "color": s.color,
+                            "width": 1,
+                            "dash": "dash" if s.dash else "solid",
+                        },
+                        "xaxis": f"x{axis}",
+                        "yaxis": f"y{axis}",
+                        "showlegend": False,
+                    }
                 )
-            pfig.update_yaxes(title_text=p.ylabel, row=r + 1, col=c + 1)
+            layout.setdefault(f"yaxis{axis}", {})["title"] = {"text": p.ylabel}
+    colors = _mode_colors(fig)
+    lo, hi = _x_range(fig)
+    shapes = []
     for a, b, value, kind in fig.shading:
-        if kind == "mode":
-            pfig.add_vrect(
-                x0=a,
-                x1=b,
-                fillcolor=colors[value],
-                opacity=0.12,
-                line_width=0,
-                annotation_text=value,
-                annotation_position="top left",
+        if kind == "mode" and b > lo and a < hi:
+            shapes.append(
+                {
+                    "type": "rect",
+                    "xref": "x",
+                    "yref": "paper",
+                    "x0": max(a, lo),
+                    "x1": min(b, hi),
+                    "y0": 0,
+                    "y1": 1,
+                    "fillcolor": colors[value],
+                    "opacity": 0.1,
+                    "line": {"width": 0},
+                    "label": {"text": value, "textposition": "top left", "font": {"size": 9}},
+                }
             )
-    pfig.update_xaxes(range=list(_x_range(fig)))
-    pfig.update_layout(title=fig.title, height=220 * rows + 120, template="plotly_white")
+    for key in list(layout):
+        if key.startswith("xaxis"):
+            layout[key]["range"] = [lo, hi]
+    layout.update(
+        title={"text": fig.title},
+        height=220 * rows + 120,
+        template=pio.templates["plotly_white"].to_plotly_json(),
+        shapes=shapes,
+    )
+    html = pio.to_html(
+        {"data": data, "layout": layout}, include_plotlyjs=True, full_html=True, validate=False
+    )
     tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(pfig.to_html(include_plotlyjs=True, full_html=True))
+    tmp.write_text(html)
     tmp.replace(out)
 
 

@@ -172,8 +172,8 @@ class LogTable:
         return frame
 
     def normalized_groups(self) -> list[str]:
-        """Groups this log can provide."""
-        return [g for g in NORMALIZED_COLUMNS if g in self.derived or g in self.normalized_map]
+        """Groups this log provides (decodes the topics they come from)."""
+        return [g for g in NORMALIZED_COLUMNS if self.normalized(g) is not None]
 
 
 def _select(

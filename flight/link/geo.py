@@ -1,7 +1,8 @@
 """Small geometry helpers for the MAVLink edge: quaternions, Euler angles, flat-earth geodesy.
 
-Pure numpy. Conventions: ``q_wxyz`` rotates body FRD -> NED (as ``flight.types``); Euler angles are
-PX4's ZYX (yaw, pitch, roll) as ATTITUDE carries them.
+Pure numpy; the quaternion algebra is MODEL's (:mod:`flight.model.frames`, the one place that maps
+the thesis frames). ``q_wxyz`` rotates body FRD (= frame J, nose along the thrust) -> NED, as
+``flight.types`` defines it; Euler angles are ZYX.
 """
 
 from __future__ import annotations
@@ -12,62 +13,69 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from flight.model.frames import (
+    C_P_FROM_J,
+    euler_zyx_to_quat,
+    quat_conjugate,
+    quat_multiply,
+    quat_to_euler_zyx,
+    quat_to_rotation,
+    rotation_to_quat,
+)
+from flight.types import StateEstimate
+
+__all__ = [
+    "PX4_SITL_HOME",
+    "GeoOrigin",
+    "euler_to_quat",
+    "quat_conjugate",
+    "quat_j_to_p",
+    "quat_multiply",
+    "quat_p_to_j",
+    "quat_to_euler",
+    "quat_to_rotation",
+    "rotation_to_quat",
+    "to_p_frame",
+]
+
 EARTH_RADIUS_M = 6_371_000.0
 """Mean Earth radius; the flat-earth projection is exact enough over a flight field."""
 
 
-def quat_to_rotation(q_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation matrix (body -> NED) of a unit quaternion."""
-    w, x, y, z = (float(c) for c in q_wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 def quat_to_euler(q_wxyz: NDArray[np.float64]) -> tuple[float, float, float]:
-    """(roll, pitch, yaw) in radians, ZYX convention."""
-    w, x, y, z = (float(c) for c in q_wxyz)
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
+    """(roll, pitch, yaw) in radians, ZYX, of the body frame J (singular in hover, pitch 90 deg)."""
+    return quat_to_euler_zyx(q_wxyz)
 
 
 def euler_to_quat(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
     """Unit quaternion (w, x, y, z) of ZYX Euler angles in radians."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
+    return euler_zyx_to_quat(roll, pitch, yaw)
+
+
+def to_p_frame(est: StateEstimate) -> StateEstimate:
+    """The estimate with attitude and rates of the Pixhawk frame P (level in hover).
+
+    U2..U4 are moments in P and PX4's multicopter loops run in P, so the simulated autopilot's own
+    controllers work on this view; telemetry keeps frame J as ``flight.types`` defines it.
+    """
+    r_p = quat_to_rotation(est.q_wxyz) @ C_P_FROM_J.T
+    return StateEstimate(
+        est.t_s,
+        est.pos_ned_m,
+        est.vel_ned_m_s,
+        rotation_to_quat(r_p),
+        C_P_FROM_J @ np.asarray(est.omega_frd_rad_s, dtype=float),
     )
 
 
-def quat_multiply(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Hamilton product a * b of (w, x, y, z) quaternions."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ]
-    )
+def quat_j_to_p(q_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Attitude of frame P from the body (J) attitude."""
+    return rotation_to_quat(quat_to_rotation(q_wxyz) @ C_P_FROM_J.T)
 
 
-def quat_conjugate(q: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
+def quat_p_to_j(q_p_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Body (J) attitude from the attitude of frame P."""
+    return rotation_to_quat(quat_to_rotation(q_p_wxyz) @ C_P_FROM_J)
 
 
 @dataclass(frozen=True, slots=True)

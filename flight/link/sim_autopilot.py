@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pymavlink.dialects.v20 import common as mavlink2
 
-from flight.link.geo import GeoOrigin, quat_to_euler
+from flight.link.geo import GeoOrigin, quat_j_to_p, quat_to_euler, to_p_frame
 from flight.link.sim_control import (
     InternalGains,
     PositionLoopState,
@@ -40,6 +40,7 @@ from flight.link.sim_control import (
 from flight.link.sim_mission import MissionServer
 from flight.link.sim_params import ParamStore
 from flight.link.vehicle import FlightMode
+from flight.model.frames import tilt_from_hover_rad
 from flight.types import ActuatorInputs, StateEstimate
 
 FORCE_MAGIC = 21196
@@ -60,8 +61,10 @@ class ActuatorSetpoint:
 
 @dataclass(frozen=True, slots=True)
 class AttitudeSetpoint:
-    q_wxyz: NDArray[np.float64] | None  # None: rates only
-    rate_frd_rad_s: NDArray[np.float64]
+    """Attitude of frame P (None: rates only) and body rates in frame P, thrust 0..1."""
+
+    q_p_wxyz: NDArray[np.float64] | None
+    rate_p_rad_s: NDArray[np.float64]
     thrust: float
 
 
@@ -187,10 +190,9 @@ class Autopilot:
             failures.append("no offboard setpoint stream")
         if self.mode == FlightMode.MISSION and not self.mission.items():
             failures.append("no mission")
-        if self.free_flight and np.all(np.isfinite(est.q_wxyz)):
-            roll, pitch, _ = quat_to_euler(est.q_wxyz)
-            if max(abs(roll), abs(pitch)) > math.radians(60):
-                failures.append("vehicle tilted more than 60 deg")
+        upright = not np.all(np.isfinite(est.q_wxyz)) or tilt_from_hover_rad(est.q_wxyz) < 1.05
+        if self.free_flight and not upright:  # 60 deg
+            failures.append("vehicle tilted more than 60 deg from upright")
         return failures
 
     # ----- commands --------------------------------------------------------------------------
@@ -244,7 +246,7 @@ class Autopilot:
         self.mode = mode
         self.events.state_changed = self.events.state_changed or changed
         pos = np.array(est.pos_ned_m, dtype=float)
-        _, _, yaw = quat_to_euler(est.q_wxyz)
+        _, _, yaw = quat_to_euler(quat_j_to_p(est.q_wxyz))  # heading of frame P
         self._land_after_target = False
         if mode in (FlightMode.HOLD, FlightMode.POSCTL, FlightMode.ALTCTL, FlightMode.LAND):
             self._target = PositionTarget(pos, yaw_rad=yaw)
@@ -325,8 +327,9 @@ class Autopilot:
         """The inputs U1..U4 the vehicle applies during the next ``dt_s``."""
         if not self.armed:
             return ActuatorInputs.zero()
+        est_p = to_p_frame(est)  # the controllers work in frame P (same position and velocity)
         if self.mode == FlightMode.OFFBOARD:
-            return self._offboard_inputs(est, dt_s)
+            return self._offboard_inputs(est_p, dt_s)
         if self.mode in (FlightMode.MANUAL, FlightMode.STABILIZED):
             return ActuatorInputs.zero()
         if self.mode == FlightMode.MISSION:
@@ -337,15 +340,16 @@ class Autopilot:
             self._finish_when_reached(est, now_s, FlightMode.HOLD)
         elif self.mode == FlightMode.RTL:
             self._finish_when_reached(est, now_s, FlightMode.LAND)
-        return self._track(est, dt_s)
+        return self._track(est_p, dt_s)
 
     def _offboard_inputs(self, est: StateEstimate, dt_s: float) -> ActuatorInputs:
+        """Inputs from the last offboard setpoint; ``est`` is in frame P."""
         sp = self._setpoint
         if isinstance(sp, ActuatorSetpoint):
             return sp.u.clipped()
         if isinstance(sp, AttitudeSetpoint):
-            q = est.q_wxyz if sp.q_wxyz is None else sp.q_wxyz
-            return attitude_control(est, q, sp.thrust, self.gains, sp.rate_frd_rad_s)
+            q = est.q_wxyz if sp.q_p_wxyz is None else sp.q_p_wxyz
+            return attitude_control(est, q, sp.thrust, self.gains, sp.rate_p_rad_s)
         if isinstance(sp, PositionSetpoint):
             self._target = sp.target
             return self._track(est, dt_s)
@@ -394,9 +398,9 @@ class Autopilot:
         if target is None:
             return
         speed = self.params.get_float("MPC_LAND_SPEED")
-        lead = speed / self.gains.pos_p
-        below = np.array([target.pos_ned_m[0], target.pos_ned_m[1], est.pos_ned_m[2] + lead])
-        self._target = PositionTarget(below, np.array([0.0, 0.0, speed]), target.yaw_rad)
+        # hold x, y; in z no position error, only the descent speed as velocity target
+        here = np.array([target.pos_ned_m[0], target.pos_ned_m[1], est.pos_ned_m[2]])
+        self._target = PositionTarget(here, np.array([0.0, 0.0, speed]), target.yaw_rad)
 
     def _reached(self, est: StateEstimate) -> bool:
         if self._target is None:
@@ -406,7 +410,10 @@ class Autopilot:
 
     def _finish_when_reached(self, est: StateEstimate, now_s: float, then: FlightMode) -> None:
         if self._reached(est):
+            target = self._target
             self._enter_mode(then, est, now_s)
+            if then == FlightMode.HOLD and target is not None:
+                self._target = target  # hold the point reached, not where the climb was cut
 
     def _advance_mission(self, est: StateEstimate, now_s: float) -> None:
         items = self.mission.items()

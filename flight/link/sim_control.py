@@ -6,9 +6,9 @@ a PID position loop producing a thrust vector, turned into an attitude and U1 wi
 feed-forward MPC_THR_HOVER (as PX4's multicopter position controller). They are not the thesis's
 controllers (those run on the companion computer and send U1..U4 directly). Pure numpy.
 
-Assumption (documented decision): in hover the body FRD frame is level (thrust along -z body) and
-positive U2, U3, U4 produce positive roll, pitch and yaw moments about body x, y, z; this matches
-PX4's actuator-controls group 0 convention.
+Frames: these loops run in the Pixhawk frame P (:mod:`flight.model.frames`), level in hover with
+the thrust along -z^P, where positive U2, U3, U4 are positive moments about x^P, y^P, z^P (PX4's
+actuator-controls group 0). Callers convert the estimate with :func:`flight.link.geo.to_p_frame`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from flight.link.geo import quat_conjugate, quat_multiply
+from flight.link.geo import quat_conjugate, quat_multiply, rotation_to_quat
 from flight.types import U_MOMENT_RANGE, ActuatorInputs, StateEstimate
 
 GRAVITY_M_S2 = 9.80665
@@ -29,14 +29,16 @@ GRAVITY_M_S2 = 9.80665
 class InternalGains:
     """Gains of the internal loops (normalized inputs per SI error)."""
 
-    att_p: float = 0.6  # U per rad
-    rate_d: float = 0.08  # U per rad/s
-    yaw_p: float = 0.3
-    yaw_rate_d: float = 0.05
-    pos_p: float = 1.2  # m/s^2 per m
-    vel_d: float = 2.0  # m/s^2 per m/s
-    z_i: float = 0.15  # U1 per (m s) of altitude error
-    z_i_max: float = 0.3
+    # tuned on the QRBP model: U2/U3 give ~16 rad/s^2 per unit, U4 ~3.6 rad/s^2 per unit, so the
+    # attitude loop has about 6 rad/s bandwidth, well below the 20 ms rotor lag
+    att_p: float = 2.2  # U per rad
+    rate_d: float = 0.5  # U per rad/s
+    yaw_p: float = 2.5
+    yaw_rate_d: float = 1.3
+    pos_p: float = 1.0  # m/s^2 per m
+    vel_d: float = 1.8  # m/s^2 per m/s
+    z_i: float = 0.05  # U1 per (m s) of altitude error
+    z_i_max: float = 0.15
     acc_z_max_m_s2: float = 4.0
 
 
@@ -60,25 +62,6 @@ class PositionLoopState:
 def _clip_moment(value: float) -> float:
     lo, hi = U_MOMENT_RANGE
     return float(min(max(value, lo), hi))
-
-
-def rotation_to_quat(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
-    tr = float(np.trace(r))
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
-        s = math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2]) * 2
-        q = [(r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s]
-    elif r[1, 1] > r[2, 2]:
-        s = math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2]) * 2
-        q = [(r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s]
-    else:
-        s = math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1]) * 2
-        q = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
-    out = np.array(q, dtype=float)
-    return out / np.linalg.norm(out)
 
 
 def attitude_control(
@@ -137,7 +120,9 @@ def position_control(
         acc[:2] *= acc_xy_max / norm_xy
     acc[2] = min(max(acc[2], -gains.acc_z_max_m_s2), gains.acc_z_max_m_s2)
     thrust_ned = acc - np.array([0.0, 0.0, GRAVITY_M_S2])  # specific force the rotors must give
-    z_int = state.z_integral + gains.z_i * (-pos_err[2] if not target.vel_only else 0.0) * dt_s
+    # integrate only near the target (conditional anti-windup: a long climb must not wind it up)
+    near = not target.vel_only and abs(pos_err[2]) < 0.5 and abs(vel_err[2]) < 0.5
+    z_int = state.z_integral + (gains.z_i * -pos_err[2] * dt_s if near else 0.0)
     z_int = min(max(z_int, -gains.z_i_max), gains.z_i_max)
     # below the target -> positive integral -> more thrust; U1 scales the hover thrust by |f| / g (linear thrust model, as PX4's MPC_THR_HOVER)
     u1 = (hover_u1 + z_int) * float(np.linalg.norm(thrust_ned)) / GRAVITY_M_S2

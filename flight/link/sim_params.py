@@ -48,8 +48,8 @@ PX4_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "MPC_THR_HOVER",
         False,
-        0.5,
-        "U1 that hovers; the internal position controller's feed-forward",
+        0.48,
+        "U1 that hovers (0.48 on the QRBP model, full battery); the position loop feed-forward",
     ),
     ParamSpec("MPC_XY_CRUISE", False, 1.0, "m/s; horizontal speed of missions and RTL"),
     ParamSpec("MPC_Z_V_AUTO_UP", False, 1.0, "m/s; climb speed in auto modes"),
@@ -60,7 +60,7 @@ PX4_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("MIS_TAKEOFF_ALT", False, 2.0, "m; take-off altitude above home"),
     ParamSpec("NAV_ACC_RAD", False, 0.3, "m; waypoint acceptance radius"),
     ParamSpec("RTL_RETURN_ALT", False, 3.0, "m; RTL altitude above home"),
-    ParamSpec("BAT_N_CELLS", True, 4, "battery cells in series"),
+    ParamSpec("BAT_N_CELLS", True, 6, "battery cells in series (the thesis vehicle: 6S)"),
     ParamSpec("BAT_LOW_THR", False, 0.15, "battery fraction below which arming is refused"),
     ParamSpec(
         "THR_MDL_FAC", False, 0.3, "PX4 thrust curve factor (informational; the model has its own)"

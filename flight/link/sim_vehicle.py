@@ -55,7 +55,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from flight.errors import ConfigError
 from flight.link import px4
 from flight.link import sim_telemetry as tm
-from flight.link.geo import PX4_SITL_HOME, GeoOrigin, quat_to_rotation
+from flight.link.geo import PX4_SITL_HOME, GeoOrigin, quat_j_to_p, quat_to_rotation
 from flight.link.link import Link, open_link
 from flight.link.sim_autopilot import (
     FORCE_MAGIC,
@@ -69,6 +69,7 @@ from flight.link.sim_control import GRAVITY_M_S2, PositionTarget
 from flight.link.sim_mission import MissionServer
 from flight.link.sim_params import ParamStore
 from flight.link.vehicle import FlightMode
+from flight.model.frames import C_P_FROM_J
 from flight.types import ActuatorInputs, StateEstimate
 
 DEFAULT_URLS = ("udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550")
@@ -554,9 +555,8 @@ class SimVehicleServer:
         values = np.concatenate([rates, [thrust], q if q is not None else []])
         if not np.all(np.isfinite(values)) or (q is not None and np.linalg.norm(q) < 0.5):
             return
-        if q is not None:
-            q = q / np.linalg.norm(q)
-        self.autopilot.offboard_setpoint(AttitudeSetpoint(q, rates, thrust))
+        q_p = None if q is None else quat_j_to_p(q / np.linalg.norm(q))
+        self.autopilot.offboard_setpoint(AttitudeSetpoint(q_p, C_P_FROM_J @ rates, thrust))
         self._after_setpoint()
 
     def _on_position_target(self, link: Link, msg: Any) -> None:

@@ -1,15 +1,17 @@
 """A tiny stand-in flight model with the methods of ``flight.sim.Simulator`` that the link uses.
 
-Private to the link tests: a rigid body with linear thrust (U1 = 0.5 hovers), moments proportional to
-U2..U4, a flat ground at the start point, a quad X mixer. It lets the link tests check the protocol
-and the clocks without depending on the real model's numbers.
+Private to the link tests: a rigid body with linear thrust (U1 = 0.48 hovers), moments in frame P
+proportional to U2..U4, a flat ground at the start point, a quad X mixer; it integrates in frame P
+and reports frame J like the real model (hover = nose up). Cheap and exactly predictable, for the
+protocol and clock tests; the real model (``flight.sim.Simulator``) is used by the contract suite.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from flight.link.geo import quat_multiply
+from flight.link.geo import quat_multiply, quat_p_to_j
+from flight.model.frames import C_P_FROM_J
 from flight.types import ActuatorInputs, StateEstimate
 
 G = 9.80665
@@ -57,7 +59,7 @@ class StandInSimulator:
     def _integrate(self, u: ActuatorInputs, dt: float) -> None:
         if self.stand != "free":
             return  # clamped to the stand: no motion
-        thrust_n = u.u1 * 2.0 * self.mass_kg * G
+        thrust_n = u.u1 / 0.48 * self.mass_kg * G
         acc = self._rotation() @ np.array([0.0, 0.0, -thrust_n / self.mass_kg]) + [0, 0, G]
         moment = self.moment_gain_nm * np.array([u.u2, u.u3, u.u4])
         self.omega = self.omega + dt * (moment / self.inertia)
@@ -73,8 +75,13 @@ class StandInSimulator:
             self.q = np.array([1.0, 0.0, 0.0, 0.0])
 
     def estimate(self) -> StateEstimate:
+        # the state is kept in frame P (level in hover); report body frame J like the real model
         return StateEstimate(
-            self._t, self.pos.copy(), self.vel.copy(), self.q.copy(), self.omega.copy()
+            self._t,
+            self.pos.copy(),
+            self.vel.copy(),
+            quat_p_to_j(self.q),
+            C_P_FROM_J.T @ self.omega,
         )
 
     def truth(self) -> StateEstimate:
@@ -92,4 +99,4 @@ class StandInSimulator:
         return {"thrust_n": self.rotor_thrust_n(), "torque_nm": self.rotor_thrust_n() * 0.013}
 
     def battery_v(self) -> float:
-        return 16.4
+        return 24.9  # 6S, nearly full

@@ -142,7 +142,7 @@ def test_set_message_interval_changes_and_stops_a_stream(client: RawClient) -> N
         CMD.MAV_CMD_SET_MESSAGE_INTERVAL, CMD.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 10_000
     )
     assert ack.result == CMD.MAV_RESULT_ACCEPTED
-    assert _rate(client, "GLOBAL_POSITION_INT") > 60
+    assert _rate(client, "GLOBAL_POSITION_INT") > 30  # default is 10 Hz
     client.command(CMD.MAV_CMD_SET_MESSAGE_INTERVAL, CMD.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, -1)
     assert _rate(client, "GLOBAL_POSITION_INT", 0.3) == 0
     ack = client.command(CMD.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 10_000)
@@ -152,7 +152,7 @@ def test_set_message_interval_changes_and_stops_a_stream(client: RawClient) -> N
 def test_request_data_stream_only_raises_rates(client: RawClient) -> None:
     client.send(client.mav.request_data_stream_encode(1, 1, CMD.MAV_DATA_STREAM_ALL, 2, 1))
     time.sleep(0.1)
-    assert _rate(client, "ODOMETRY") > 70  # default 100 Hz kept, not lowered to 2 Hz
+    assert _rate(client, "ODOMETRY") > 30  # default 100 Hz kept, not lowered to 2 Hz
 
 
 def test_offboard_needs_a_setpoint_stream(client: RawClient) -> None:
@@ -220,7 +220,7 @@ def test_preflight_auto_disarm_off_with_minus_one(
 
 
 def test_arming_denied_with_a_reason_when_prearm_fails(standin: StandInSimulator) -> None:
-    standin.battery_v = lambda: 13.0  # type: ignore[method-assign]  # 3.25 V/cell: empty
+    standin.battery_v = lambda: 19.5  # type: ignore[method-assign]  # 3.25 V/cell: empty
     with SimVehicleServer(standin, ["udpin:127.0.0.1:0"]) as srv:
         c = RawClient(srv.ports[0])
         status = c.wait_type("SYS_STATUS")

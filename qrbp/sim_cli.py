@@ -1,0 +1,172 @@
+"""``qrbp sim``: a simulated PX4-like MAVLink vehicle (optionally on a stand).
+
+Thin CLI over :class:`flight.link.sim_vehicle.SimVehicleServer` around ``flight.sim.Simulator``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from flight.errors import ConfigError
+from flight.link.sim_url import STANDS
+
+EPILOG = """\
+examples:
+  qrbp sim                                   # like PX4 SITL: sends to 127.0.0.1:14540 and :14550
+  qrbp sim --url udpin:127.0.0.1:14560       # wait for clients on one port instead
+  qrbp sim --lockstep                        # time advances with each offboard setpoint (tests)
+  qrbp sim --speed 5 --seed 3                # five times real time
+  qrbp sim --stand thrust --can socketcand:127.0.0.1:29536   # thrust stand + simulated load cells
+  qrbp sim --signing-key $(openssl rand -hex 32)             # refuse unsigned commands
+  qrbp sim --params ~/qrbp/vehicle1.json     # parameters saved per vehicle
+
+Connect with: qrbp fly --connect udpin:0.0.0.0:14540, MAVSDK (udpin://0.0.0.0:14540),
+QGroundControl or MAVProxy (udp 14550). Ctrl-C stops it (disarmed).
+
+Lockstep rule: while disarmed or in OFFBOARD, each SET_ACTUATOR_CONTROL_TARGET (or attitude /
+position setpoint) advances simulated time by --dt (default 0.01 s); in other armed modes time
+runs at --speed. Timestamps in all telemetry are simulated time.
+"""
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EPILOG
+    parser.add_argument(
+        "--url",
+        action="append",
+        metavar="URL",
+        help="link to serve (repeatable): udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT, "
+        "tcp:HOST:PORT, serial device; default udpout:127.0.0.1:14540 and udpout:127.0.0.1:14550",
+    )
+    parser.add_argument("--stand", choices=STANDS, default="free", help="stand (default free)")
+    clock = parser.add_mutually_exclusive_group()
+    clock.add_argument("--speed", type=float, default=1.0, help="times real time (default 1)")
+    clock.add_argument(
+        "--lockstep", action="store_true", help="advance time with the setpoints received"
+    )
+    parser.add_argument(
+        "--dt", type=float, default=0.01, metavar="S", help="lockstep period per setpoint (0.01)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    parser.add_argument("--signing-key", metavar="HEX", help="MAVLink 2 signing key, 64 hex chars")
+    parser.add_argument("--params", metavar="FILE", help="JSON file the parameters persist in")
+    parser.add_argument(
+        "--can",
+        metavar="URL",
+        help="with --stand thrust: also serve the simulated load cells there (bench)",
+    )
+    parser.add_argument(
+        "--duration", type=float, metavar="S", help="stop after S wall-clock seconds"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object describing the endpoint"
+    )
+    parser.set_defaults(func=run)
+
+
+def _start_load_cells(server: Any, args: argparse.Namespace) -> Callable[[], None] | None:
+    """Start the simulated load cells on the server's simulator; returns their stop function.
+
+    >>> BENCH HOOK <<<  ``--stand thrust --can URL``: the BENCH engineer wires
+    ``bench.devices.sim_stand`` here, reading ``server.simulator`` under ``server.lock`` and
+    serving the CAN frames at ``args.can``. Contract: ``bench.sim_env.start_cli_cells(server,
+    can_url, seed) -> stop function``.
+    """
+    if args.can is None:
+        return None
+    if args.stand != "thrust":
+        raise ConfigError(f"--can {args.can}: load cells exist only with --stand thrust")
+    import importlib
+
+    try:
+        sim_env = importlib.import_module("bench.sim_env")
+        start = sim_env.start_cli_cells
+    except (ImportError, AttributeError) as err:
+        raise ConfigError(
+            f"--can {args.can}: the simulated load cells are not available ({err})"
+        ) from err
+    stop: Callable[[], None] = start(server, args.can, args.seed)
+    return stop
+
+
+def _build_server(args: argparse.Namespace) -> Any:
+    from flight.link.link import parse_signing_key
+    from flight.link.sim_url import make_simulator
+    from flight.link.sim_vehicle import DEFAULT_URLS, SimVehicleServer
+    from flight.link.urls import parse_url
+
+    # validate everything before building the (slow to import) flight model
+    if not (args.dt > 0):
+        raise ConfigError(f"--dt {args.dt}: expected a positive period in seconds")
+    if not (args.speed > 0):
+        raise ConfigError(f"--speed {args.speed}: expected a positive factor")
+    if args.can is not None and args.stand != "thrust":
+        raise ConfigError(f"--can {args.can}: load cells exist only with --stand thrust")
+    for url in args.url or ():
+        parse_url(url)
+    key = parse_signing_key(args.signing_key) if args.signing_key else None
+    simulator = make_simulator(args.stand, args.seed)
+    return SimVehicleServer(
+        simulator,
+        tuple(args.url) if args.url else DEFAULT_URLS,
+        lockstep=args.lockstep,
+        speed=args.speed,
+        seed=args.seed,
+        signing_key=key,
+        param_file=args.params,
+        lockstep_dt_s=args.dt,
+    )
+
+
+def _describe(server: Any, args: argparse.Namespace) -> dict[str, Any]:
+    return {
+        "urls": [link.description for link in server.links],
+        "ports": server.ports,
+        "stand": server.stand,
+        "lockstep": server.lockstep,
+        "speed": server.speed,
+        "lockstep_dt_s": server.lockstep_dt_s,
+        "seed": args.seed,
+        "signed": args.signing_key is not None,
+        "params": args.params,
+        "can": args.can,
+        "system_id": server.system_id,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    server = _build_server(args)
+    stop_cells: Callable[[], None] | None = None
+    done = threading.Event()
+    server.start()
+    try:
+        stop_cells = _start_load_cells(server, args)
+        if args.json:
+            print(json.dumps(_describe(server, args)), flush=True)
+        print(f"qrbp sim: serving {server.describe()}", file=sys.stderr, flush=True)
+        if args.can:
+            print(f"qrbp sim: simulated load cells on {args.can}", file=sys.stderr, flush=True)
+        print("qrbp sim: Ctrl-C to stop", file=sys.stderr, flush=True)
+        deadline = None if args.duration is None else time.monotonic() + args.duration
+        while not done.wait(0.2):
+            if deadline is not None and time.monotonic() >= deadline:
+                break
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if stop_cells is not None:
+            stop_cells()
+        server.stop()
+    print(
+        f"qrbp sim: stopped at t = {server.simulator.t_s:.2f} s simulated "
+        f"({server.steps} steps, disarmed)",
+        file=sys.stderr,
+    )
+    return 0

@@ -42,8 +42,9 @@ from flight.model.frames import (
     tilt_from_hover_rad,
 )
 from flight.model.params import VehicleParams
+from flight.sim._kernel import NX, X_N, X_POS, X_Q, X_VEL, X_W
 from flight.sim.simulator import EstimatorConfig, Simulator
-from flight.types import ActuatorInputs, FlightController, Setpoint, Trajectory
+from flight.types import ActuatorInputs, FlightController, Trajectory
 
 Array = NDArray[np.float64]
 
@@ -231,19 +232,6 @@ def _nominal(params: VehicleParams | None) -> VehicleParams:
     return load_vehicle()
 
 
-@dataclass
-class _History:
-    rows: dict[str, list[Any]] = field(default_factory=dict)
-
-    def add(self, **values: Any) -> None:
-        for key, v in values.items():
-            self.rows.setdefault(key, []).append(v)
-
-    def array(self, key: str, width: int) -> Array:
-        v = self.rows.get(key, [])
-        return np.array(v, dtype=float).reshape(len(v), width) if v else np.zeros((0, width))
-
-
 def _fly(
     sim: Simulator,
     ctrl: FlightController,
@@ -256,7 +244,9 @@ def _fly(
 ) -> SimResult:
     dt = 1.0 / rate_hz
     n_ticks = int(math.floor((traj.duration_s + extra_s) / dt + 1e-9)) + 1
-    hist = _History()
+    states: list[Array] = []
+    rows: list[tuple[float, ...]] = []
+    motors: list[Array] = []
     modes: list[str] = []
     status, reason = SimStatus.COMPLETED, "flew the whole trajectory"
     airborne = False
@@ -270,18 +260,34 @@ def _fly(
         try:
             out = ctrl.update(est, sp)
         except Exception as err:  # a controller bug ends the flight safely, reported
-            sim.step(ActuatorInputs.zero(), 0.0)
-            status, reason = (
-                SimStatus.CONTROLLER_ERROR,
-                f"controller raised {type(err).__name__}: {err}",
-            )
+            status = SimStatus.CONTROLLER_ERROR
+            reason = f"controller raised {type(err).__name__}: {err}"
             break
         tick_us = (time.perf_counter_ns() - t0) / 1000.0
-        truth = sim.truth()
-        _record(hist, truth, sp, out.inputs, sim, tick_us)
+        x = sim.state_vector()
+        u = out.inputs
+        att = sp.attitude_cmd_rad if sp.attitude_cmd_rad is not None else (math.nan,) * 3
+        p_sp = sp.pos_ned_m
+        states.append(x)
+        motors.append(sim.motor_outputs())
+        rows.append(
+            (
+                t,
+                float(p_sp[0]),
+                float(p_sp[1]),
+                float(p_sp[2]),
+                u.u1,
+                u.u2,
+                u.u3,
+                u.u4,
+                tick_us,
+                *att,
+            )
+        )
         modes.append(str(out.diagnostics.get("mode", "")) if out.diagnostics else "")
-        ended = _check(sim, truth, airborne)
-        airborne = airborne or not sim.ground_contact()
+        contact = sim.ground_contact()
+        ended = _check(sim, x, t, contact, airborne)
+        airborne = airborne or not contact
         if ended is not None:
             status, reason = ended
             break
@@ -290,7 +296,9 @@ def _fly(
             progress(t, traj.duration_s + extra_s)
     sim.step(ActuatorInputs.zero(), 0.0)  # safe state: motors stopped
     wall = time.perf_counter() - wall0
-    att = hist.array("att_cmd", 3)
+    xs = np.array(states).reshape(len(states), NX)
+    tab = np.array(rows, dtype=float).reshape(len(rows), 12)
+    n_rot = xs[:, X_N : X_N + 4]
     return SimResult(
         status=status,
         reason=reason,
@@ -298,65 +306,47 @@ def _fly(
         controller=ctrl_name,
         stand=sim.stand,
         seed=sim.seed,
-        t_s=np.array(hist.rows.get("t", []), dtype=float),
-        pos_ned_m=hist.array("pos", 3),
-        vel_ned_m_s=hist.array("vel", 3),
-        q_wxyz=hist.array("q", 4),
-        omega_frd_rad_s=hist.array("w", 3),
-        pos_sp_ned_m=hist.array("sp", 3),
-        inputs_u=hist.array("u", 4),
-        motor_outputs=hist.array("motors", 4),
-        rotor_thrust_n=hist.array("thrust", 4),
-        battery_v=np.array(hist.rows.get("vbat", []), dtype=float),
-        tick_us=np.array(hist.rows.get("tick", []), dtype=float),
+        t_s=tab[:, 0],
+        pos_ned_m=xs[:, X_POS : X_POS + 3],
+        vel_ned_m_s=xs[:, X_VEL : X_VEL + 3],
+        q_wxyz=xs[:, X_Q : X_Q + 4],
+        omega_frd_rad_s=xs[:, X_W : X_W + 3],
+        pos_sp_ned_m=tab[:, 1:4],
+        inputs_u=tab[:, 4:8],
+        motor_outputs=np.array(motors).reshape(len(motors), 4),
+        rotor_thrust_n=sim.params.rotor_model.thrust_max_n * n_rot**2,
+        battery_v=np.array([sim.battery_v_of(x) for x in xs]),
+        tick_us=tab[:, 8],
         modes=tuple(modes),
-        attitude_cmd_rad=att,
+        attitude_cmd_rad=tab[:, 9:12],
         wall_s=wall,
         params=sim.params,
     )
 
 
-def _record(
-    hist: _History, truth: Any, sp: Setpoint, u: ActuatorInputs, sim: Simulator, tick_us: float
-) -> None:
-    att = sp.attitude_cmd_rad if sp.attitude_cmd_rad is not None else (math.nan,) * 3
-    hist.add(
-        t=truth.t_s,
-        pos=truth.pos_ned_m,
-        vel=truth.vel_ned_m_s,
-        q=truth.q_wxyz,
-        w=truth.omega_frd_rad_s,
-        sp=np.asarray(sp.pos_ned_m, dtype=float),
-        u=(u.u1, u.u2, u.u3, u.u4),
-        motors=sim.motor_outputs(),
-        thrust=truth.rotor_thrust_n,
-        vbat=sim.battery_v(),
-        tick=tick_us,
-        att_cmd=att,
-    )
-
-
-def _check(sim: Simulator, truth: Any, airborne: bool) -> tuple[SimStatus, str] | None:
-    x = np.concatenate([truth.pos_ned_m, truth.vel_ned_m_s, truth.omega_frd_rad_s])
-    if not np.all(np.isfinite(x)):
-        return SimStatus.DIVERGED, f"state not finite at t = {truth.t_s:.2f} s"
-    if np.linalg.norm(truth.pos_ned_m) > DIVERGED_POS_M:
+def _check(
+    sim: Simulator, x: Array, t_s: float, contact: bool, airborne: bool
+) -> tuple[SimStatus, str] | None:
+    if not np.isfinite(x).all():
+        return SimStatus.DIVERGED, f"state not finite at t = {t_s:.2f} s"
+    if math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > DIVERGED_POS_M:
         return (
             SimStatus.DIVERGED,
-            f"more than {DIVERGED_POS_M:.0f} m from the start at t = {truth.t_s:.2f} s",
+            f"more than {DIVERGED_POS_M:.0f} m from the start at t = {t_s:.2f} s",
         )
-    if np.linalg.norm(truth.omega_frd_rad_s) > DIVERGED_RATE_RAD_S:
+    if math.sqrt(x[X_W] ** 2 + x[X_W + 1] ** 2 + x[X_W + 2] ** 2) > DIVERGED_RATE_RAD_S:
         return (
             SimStatus.DIVERGED,
-            f"body rate above {DIVERGED_RATE_RAD_S:.0f} rad/s at t = {truth.t_s:.2f} s",
+            f"body rate above {DIVERGED_RATE_RAD_S:.0f} rad/s at t = {t_s:.2f} s",
         )
-    if sim.stand == "free" and sim.ground_contact():
-        tilt = tilt_from_hover_rad(truth.q_wxyz)
-        speed = float(np.linalg.norm(truth.vel_ned_m_s))
+    if contact:
+        q = x[X_Q : X_Q + 4]
+        tilt = tilt_from_hover_rad(q)
+        speed = math.sqrt(x[X_VEL] ** 2 + x[X_VEL + 1] ** 2 + x[X_VEL + 2] ** 2)
         if tilt > CRASH_TILT_RAD:
             return SimStatus.CRASHED, (
-                f"hit the ground tilted {math.degrees(tilt):.0f} deg from upright at t = {truth.t_s:.2f} s"
+                f"hit the ground tilted {math.degrees(tilt):.0f} deg from upright at t = {t_s:.2f} s"
             )
         if airborne and speed > CRASH_SPEED_M_S:
-            return SimStatus.CRASHED, f"hit the ground at {speed:.1f} m/s at t = {truth.t_s:.2f} s"
+            return SimStatus.CRASHED, f"hit the ground at {speed:.1f} m/s at t = {t_s:.2f} s"
     return None

@@ -392,6 +392,39 @@ def rk4_steps(
 
 
 @njit(cache=True)
+def rk4_steps_snap(
+    p,
+    x,
+    u_cmd,
+    rotor_pos,
+    spins,
+    strips,
+    strip_rotor,
+    cl_tab,
+    cd_tab,
+    a0,
+    da,
+    feet,
+    dt,
+    n_steps,
+    step0,
+    period,
+    ring,
+) -> None:
+    """``rk4_steps`` that also copies the state into ``ring[(s // period) % len(ring)]`` after
+    every global step s (counted from ``step0``) that is a multiple of ``period``."""
+    for i in range(n_steps):
+        rk4_steps(
+            p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, dt, 1
+        )
+        s = step0 + i + 1
+        if s % period == 0:
+            row = (s // period) % ring.shape[0]
+            for j in range(x.shape[0]):
+                ring[row, j] = x[j]
+
+
+@njit(cache=True)
 def _pendulum_velocity(p, x) -> None:
     rot = np.empty((3, 3))
     quat_to_rot(x[X_Q : X_Q + 4], rot)

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from flight.model.frames import C_P_FROM_J
 from flight.model.mixer import MomentChannel
 from flight.model.params import GRAVITY_M_S2, VehicleParams, load_vehicle
-from flight.sim import _kernel as k
+from flight.sim import _baseline_kernel as bk
 from flight.types import ActuatorInputs, ControllerOutput, Setpoint, StateEstimate
 
 Array = NDArray[np.float64]
@@ -71,8 +71,28 @@ class BaselineController:
             MomentChannel(c, linear=False)
             for c in (px.u2_of_moment_x_coeffs, px.u3_of_moment_y_coeffs, px.u4_of_moment_z_coeffs)
         )
-        self._u_coeffs = self.params.rotor_model.u1_of_total_thrust_coeffs
-        self._t_max = self.params.rotor_model.total_thrust_max_n
+        self._map_coeffs = np.ascontiguousarray(np.stack([m.coeffs for m in self._maps]))
+        self._map_ranges = np.array([m.m_range for m in self._maps])
+        self._g = self._gain_vector()
+        self._out = np.zeros(12)
+
+    def _gain_vector(self) -> Array:
+        g = self.gains
+        v = np.zeros(bk.NG)
+        v[bk.G_POS_P], v[bk.G_VEL_P], v[bk.G_POS_I] = g.pos_p, g.vel_p, g.pos_i
+        v[bk.G_VMAX], v[bk.G_TILT] = g.v_max_m_s, g.tilt_max_rad
+        v[bk.G_ATT_P], v[bk.G_ATT_D], v[bk.G_YAW_P], v[bk.G_YAW_D] = (
+            g.att_p,
+            g.att_d,
+            g.yaw_p,
+            g.yaw_d,
+        )
+        v[bk.G_INT_LIM], v[bk.G_DT] = g.int_limit_m_s2, 1.0 / self._rate_hz
+        v[bk.G_MASS], v[bk.G_GRAV] = self.params.mass_kg, GRAVITY_M_S2
+        rm = self.params.rotor_model
+        v[bk.G_TMAX] = rm.total_thrust_max_n
+        v[bk.G_C0], v[bk.G_C1], v[bk.G_C2] = rm.u1_of_total_thrust_coeffs
+        return v
 
     @property
     def rate_hz(self) -> float:
@@ -82,79 +102,34 @@ class BaselineController:
         self.state = BaselineState(t_last_s=est.t_s)
 
     def update(self, est: StateEstimate, sp: Setpoint) -> ControllerOutput:
-        g = self.gains
-        st = self.state
-        dt = 1.0 / self._rate_hz
-        m = self.params.mass_kg
-        e_p = np.asarray(sp.pos_ned_m, dtype=float) - est.pos_ned_m
-        v_cmd = np.asarray(sp.vel_ned_m_s, dtype=float) + _sat(g.pos_p * e_p, g.v_max_m_s)
-        integ = np.asarray(st.int_pos) + g.pos_i * e_p * dt
-        integ = np.clip(integ, -g.int_limit_m_s2, g.int_limit_m_s2)
-        a_des = (
-            np.asarray(sp.acc_ned_m_s2, dtype=float) + g.vel_p * (v_cmd - est.vel_ned_m_s) + integ
+        integ = np.array(self.state.int_pos)
+        out = self._out
+        bk.baseline_step(  # type: ignore[call-arg]
+            self._g,
+            self._inertia_p,
+            self._map_coeffs,
+            self._map_ranges,
+            np.asarray(est.pos_ned_m, dtype=float),
+            np.asarray(est.vel_ned_m_s, dtype=float),
+            np.asarray(est.q_wxyz, dtype=float),
+            np.asarray(est.omega_frd_rad_s, dtype=float),
+            np.asarray(sp.pos_ned_m, dtype=float),
+            np.asarray(sp.vel_ned_m_s, dtype=float),
+            np.asarray(sp.acc_ned_m_s2, dtype=float),
+            float(sp.yaw_rad),
+            integ,
+            out,
         )
-        f = m * (a_des - np.array([0.0, 0.0, GRAVITY_M_S2]))
-        f = _limit_tilt(f, g.tilt_max_rad)
-        rot = np.empty((3, 3))
-        k.quat_to_rot(np.ascontiguousarray(est.q_wxyz, dtype=float), rot)
-        thrust_axis = rot[:, 0]  # x body = x^J in NED
-        thrust = max(float(f @ thrust_axis), 0.0)
-        # attitude of frame P: z^P = -x^J must point along -F
-        r_p = rot @ C_P_FROM_J.T
-        b3 = -f / np.linalg.norm(f)
-        yaw = sp.yaw_rad
-        b1c = np.array([math.cos(yaw), math.sin(yaw), 0.0])
-        b2 = np.cross(b3, b1c)
-        b2 /= np.linalg.norm(b2)
-        r_d = np.column_stack([np.cross(b2, b3), b2, b3])
-        e_mat = 0.5 * (r_d.T @ r_p - r_p.T @ r_d)
-        e_r = np.array([e_mat[2, 1], e_mat[0, 2], e_mat[1, 0]])
-        w_p = C_P_FROM_J @ est.omega_frd_rad_s
-        kp = np.array([g.att_p, g.att_p, g.yaw_p])
-        kd = np.array([g.att_d, g.att_d, g.yaw_d])
-        moment_p = -self._inertia_p @ (kp * e_r + kd * w_p) + np.cross(w_p, self._inertia_p @ w_p)
-        self.state = BaselineState(tuple(integ), est.t_s)
-        return self._inputs(thrust, moment_p, e_r)
-
-    def _inputs(self, thrust_n: float, moment_p: Array, e_r: Array) -> ControllerOutput:
-        c0, c1, c2 = self._u_coeffs
-        t = min(thrust_n, self._t_max)
-        saturated = ["u1"] if thrust_n > self._t_max else []
-        u1 = c0 + c1 * t + c2 * t * t if t > 0 else 0.0
-        us = []
-        for name, ch, mom in zip(("u2", "u3", "u4"), self._maps, moment_p):
-            lo, hi = ch.m_range
-            mc = min(max(float(mom), lo), hi)
-            u = float(np.polynomial.polynomial.polyval(mc, ch.coeffs))
-            if mc != mom or not -0.5 <= u <= 0.5:
-                saturated.append(name)
-            us.append(min(max(u, -0.5), 0.5))
-        inputs = ActuatorInputs(float(u1), us[0], us[1], us[2])
+        self.state = BaselineState((float(integ[0]), float(integ[1]), float(integ[2])), est.t_s)
+        saturated = tuple(n for n, f in zip(("u1", "u2", "u3", "u4"), out[4:8]) if f)
+        inputs = ActuatorInputs(float(out[0]), float(out[1]), float(out[2]), float(out[3]))
         diag = {
-            "thrust_n": float(thrust_n),
-            "att_err_x_rad": float(e_r[0]),
-            "att_err_y_rad": float(e_r[1]),
-            "att_err_z_rad": float(e_r[2]),
+            "thrust_n": float(out[8]),
+            "att_err_x_rad": float(out[9]),
+            "att_err_y_rad": float(out[10]),
+            "att_err_z_rad": float(out[11]),
         }
-        return ControllerOutput(inputs, tuple(saturated), diag)
-
-
-def _sat(v: Array, limit: float) -> Array:
-    n = float(np.linalg.norm(v))
-    return v if n <= limit else v * (limit / n)
-
-
-def _limit_tilt(f: Array, tilt_max: float) -> Array:
-    """Keep the thrust vector within ``tilt_max`` of straight up (NED: up is -z)."""
-    up = -f[2]
-    if up <= 0.0:
-        return np.array([0.0, 0.0, f[2]]) if f[2] < 0 else np.array([0.0, 0.0, -1e-3])
-    horiz = math.hypot(f[0], f[1])
-    limit = up * math.tan(tilt_max)
-    if horiz <= limit:
-        return f
-    s = limit / horiz
-    return np.array([f[0] * s, f[1] * s, f[2]])
+        return ControllerOutput(inputs, saturated, diag)
 
 
 def build_baseline(

@@ -33,7 +33,6 @@ from flight.model.params import VehicleParams, load_vehicle
 from flight.sim import _kernel as k
 from flight.sim.mixing import CompiledMixer
 from flight.sim.packing import (
-    STAND_JOINTS,
     build_geometry,
     initial_state,
     pack_params,
@@ -160,11 +159,10 @@ class Simulator:
         self._noise = _NoiseStream(self.seed)
         self._est_period_steps = max(1, round(self.physics_hz / self.estimator.rate_hz))
         self._delay_steps = round(self.estimator.delay_s * self.physics_hz)
-        self._snapshots: dict[int, tuple[float, Array]] = {}
-        self._snap(0)
-        self._pivot_ned = self._x[k.X_POS : k.X_POS + 3] + self._rotation() @ np.array(
-            STAND_JOINTS[stand].pivot_frd_m
-        )
+        ring_len = self._delay_steps // self._est_period_steps + 4
+        self._ring = np.zeros((ring_len, k.NX))
+        self._ring[0] = self._x
+        self._reach_m = float(np.max(np.linalg.norm(self._geometry.feet, axis=1)))
 
     # ---- time and stepping
     @property
@@ -190,25 +188,24 @@ class Simulator:
         self.advance(round(duration_s * self.physics_hz))
 
     def advance(self, n_steps: int) -> None:
-        """Integrate ``n_steps`` physics steps, snapshotting for the estimator on its grid."""
-        period = self._est_period_steps
-        remaining = int(n_steps)
-        while remaining > 0:
-            to_snap = period - (self._steps % period)
-            n = min(remaining, to_snap)
-            k.rk4_steps(  # type: ignore[call-arg]
-                self._p, self._x, self._commands, *self._kargs, self._geometry.feet, self.dt_s, n
-            )
-            self._steps += n
-            remaining -= n
-            if self._steps % period == 0:
-                self._snap(self._steps)
-
-    def _snap(self, step: int) -> None:
-        self._snapshots[step] = (step * self.dt_s, self._x.copy())
-        horizon = step - self._delay_steps - 2 * self._est_period_steps
-        for old in [s for s in self._snapshots if s < horizon]:
-            del self._snapshots[old]
+        """Integrate ``n_steps`` physics steps; the kernel snapshots the state on the estimator's
+        sample grid into a ring buffer."""
+        n = int(n_steps)
+        if n <= 0:
+            return
+        k.rk4_steps_snap(  # type: ignore[call-arg]
+            self._p,
+            self._x,
+            self._commands,
+            *self._kargs,
+            self._geometry.feet,
+            self.dt_s,
+            n,
+            self._steps,
+            self._est_period_steps,
+            self._ring,
+        )
+        self._steps += n
 
     # ---- outputs
     def _rotation(self) -> Array:
@@ -231,11 +228,11 @@ class Simulator:
     def estimate(self) -> StateEstimate:
         """Latest published estimate: truth ``delay_s`` old, sampled at ``rate_hz``, with noise."""
         period = self._est_period_steps
-        newest = (self._steps - self._delay_steps) // period * period
-        newest = max(newest, 0)
-        t_valid, x = self._snapshots.get(newest, (self.t_s, self._x))
+        index = max((self._steps - self._delay_steps) // period, 0)
+        t_valid = index * period * self.dt_s
+        x = self._ring[index % self._ring.shape[0]]
         cfg = self.estimator
-        n = self._noise.row(newest // period)
+        n = self._noise.row(index)
         # attitude noise: a small random rotation on the body side, q * (1, e / 2)
         e0, e1, e2 = 0.5 * cfg.att_noise_rad * n[6:9]
         qw, qx, qy, qz = x[k.X_Q : k.X_Q + 4]
@@ -273,12 +270,20 @@ class Simulator:
         return LoadCells(self.t_s, t, torque)
 
     def battery_v(self) -> float:
-        v, _ = k.bus_state(self._p, self._x)
+        return self.battery_v_of(self._x)
+
+    def battery_v_of(self, state: Array) -> float:
+        """Bus voltage for a raw state vector (see :meth:`state_vector`)."""
+        v, _ = k.bus_state(self._p, state)
         return float(v)
+
+    def state_vector(self) -> Array:
+        """Copy of the raw kernel state (layout in ``flight.sim._kernel``; for fast recording)."""
+        return self._x.copy()
 
     def ground_contact(self) -> bool:
         """True when any contact point touches the ground (free flight only)."""
-        if self.stand != "free":
+        if self.stand != "free" or self._x[k.X_POS + 2] < self._p[k.P_GROUND_Z] - self._reach_m:
             return False
         r = self._rotation()
         z = self._x[k.X_POS + 2] + (r[2] @ self._geometry.feet.T)

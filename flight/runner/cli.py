@@ -53,14 +53,21 @@ def register(parser: argparse.ArgumentParser) -> None:
     src.add_argument(
         "--trajectory", type=Path, default=None, metavar="FILE", help="CSV/.plan/JSON trajectory"
     )
-    parser.add_argument("--controller", default="mrac", help="controller name (default mrac)")
-    parser.add_argument("--gain-set", default="hover", help="gain set (default hover)")
+    parser.add_argument(
+        "--controller",
+        default=None,
+        help="controller name, as qrbp simulate (default: qrbp simulate's default)",
+    )
+    parser.add_argument(
+        "--gain-set", default="hover", help="gain set of CONTROL's controllers (default hover)"
+    )
     parser.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="loop rate")
     parser.add_argument("--arm", action="store_true", help="arm and fly (explicit, required)")
     parser.add_argument(
         "--lockstep",
         action="store_true",
-        help="pace the loop by the simulated vehicle (sim: adds lockstep=1 to the URL)",
+        help="pace the loop by the simulated vehicle's answers instead of the wall clock "
+        "(sim: adds lockstep=1&dt=1/RATE; a separate 'qrbp sim --lockstep' must use the same dt)",
     )
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.mcap", help="flight log")
     parser.add_argument(
@@ -73,8 +80,8 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     trajectory, traj_source, attachments = _trajectory(args)
     controller = build_controller(args.controller, args.gain_set, args.rate)
-    url = _url(args.connect, args.lockstep)
-    vehicle = _open_vehicle(url, args.backend, args.connect_timeout)
+    url = _url(args.connect, args.lockstep, args.rate)
+    vehicle = _open_vehicle(url, args.backend, args.connect_timeout, args.rate)
     try:
         config = _config(args, url, traj_source)
         recorder = _recorder(args.out, config, attachments)
@@ -88,8 +95,12 @@ def run(args: argparse.Namespace) -> int:
                     "pre-flight checks passed; refusing to arm without --arm "
                     "(run again with --arm to arm and fly)"
                 )
-            runner.arm()
-            result = _fly_with_progress(runner, trajectory.duration_s, quiet=args.json)
+            try:
+                runner.arm()
+                result = _fly_with_progress(runner, trajectory.duration_s, quiet=args.json)
+            except BaseException as err:  # armed and leaving by an error: make it safe first
+                runner.stop(f"qrbp fly: {type(err).__name__}", interrupted=_is_ctrl_c(err))
+                raise
         finally:
             if recorder is not None:
                 recorder.close()
@@ -105,9 +116,13 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.success else 1
 
 
+def _is_ctrl_c(err: BaseException) -> bool:
+    return isinstance(err, KeyboardInterrupt)
+
+
 def result_summary(result: RunResult) -> dict[str, Any]:
     """The ``qrbp simulate`` keys plus the runner's own (termination, lateness, safety)."""
-    status = "ok" if result.success else "aborted"
+    status = "completed" if result.success else result.termination.name.lower()
     summary = summarize(result.ticks, status, result.wall_s, result.origin_ned_m)
     summary.update(
         termination=result.termination.name,
@@ -186,35 +201,31 @@ def _trajectory(args: argparse.Namespace) -> tuple[Trajectory, dict[str, Any], d
     return get_profile(name), {"profile": name}, {}
 
 
-def build_controller(name: str, gain_set: str, rate_hz: float) -> FlightController:
-    """CONTROL's ``flight.control.build_controller``; MODEL's baseline until that exists."""
-    control = importlib.import_module("flight.control")
-    factory = getattr(control, "build_controller", None)
-    if factory is not None:
-        return factory(name=name, gain_set=gain_set, rate_hz=rate_hz)  # type: ignore[no-any-return]
-    try:
-        baseline = importlib.import_module("flight.sim.baseline")
-    except ModuleNotFoundError as err:
-        raise ConfigError(
-            f"controller {name!r}: flight.control.build_controller is not available yet "
-            "and neither is the baseline controller (flight/sim/baseline.py)"
-        ) from err
-    return baseline.build_baseline(rate_hz=rate_hz)  # type: ignore[no-any-return]
+def build_controller(name: str | None, gain_set: str, rate_hz: float) -> FlightController:
+    """The controller by name through MODEL's one resolver (baseline or CONTROL's)."""
+    from flight.model.params import load_vehicle
+    from flight.simulate import DEFAULT_CONTROLLER, resolve_controller
+
+    name = name or DEFAULT_CONTROLLER
+    options = {} if name == "baseline" else {"gain_set": gain_set}
+    return resolve_controller(name, rate_hz, load_vehicle(), **options)
 
 
-def _url(connect: str, lockstep: bool) -> str:
+def _url(connect: str, lockstep: bool, rate_hz: float) -> str:
     from flight.link.urls import parse_url
 
     parsed = parse_url(connect)
     if lockstep and parsed.scheme == "sim":
-        options = {**parsed.options, "lockstep": "1"}
+        # LINK's lockstep rule: each setpoint advances simulated time by dt; one per tick.
+        options = {"lockstep": "1", "dt": f"{1.0 / rate_hz:.6g}", **parsed.options}
         return str(dataclasses.replace(parsed, options=options))
     return connect
 
 
-def _open_vehicle(url: str, backend: str, timeout_s: float) -> Any:
+def _open_vehicle(url: str, backend: str, timeout_s: float, rate_hz: float) -> Any:
     link = importlib.import_module("flight.link")
-    vehicle = link.open_vehicle(url, backend=backend)
+    # telemetry (ODOMETRY) at least at the loop rate, so every tick sees a new sample
+    vehicle = link.open_vehicle(url, backend=backend, telemetry_hz=max(100.0, rate_hz))
     try:
         vehicle.connect(timeout_s=timeout_s)
     except (LinkError, OSError) as err:

@@ -261,7 +261,7 @@ class ControllerRunner:
             problems.append("sensors unhealthy (SYS_STATUS)")
         if not health.prearm_ok:
             problems.append("pre-arm checks failing (SYS_STATUS bit 28)")
-        tel = self._vehicle.latest()
+        tel = self._vehicle.latest() or self._prime_telemetry()
         if tel is None:
             problems.append("no telemetry received")
         else:
@@ -270,7 +270,46 @@ class ControllerRunner:
                 problems.append(f"invalid telemetry: {bad}")
         if problems:
             raise SafetyError("pre-flight check failed: " + "; ".join(problems))
+        assert tel is not None
+        self._warm_up(tel.est)
         self._set_state(RunnerState.CHECKED, "pre-flight checks passed")
+
+    def _warm_up(self, est: StateEstimate) -> None:
+        """One ``update`` before flight, then ``reset`` again at OFFBOARD start.
+
+        The first call of a numba-compiled controller compiles it (hundreds of ms): inside the
+        loop that would be a stall the watchdog must abort on. A controller that fails here
+        fails before arming.
+        """
+        sp = self._trajectory.sample(0.0)
+        sp = replace(sp, pos_ned_m=np.asarray(sp.pos_ned_m, dtype=float) + est.pos_ned_m)
+        try:
+            self._controller.reset(est)
+            out = self._controller.update(est, sp)
+        except Exception as err:  # reported as a failed check, before anything is armed
+            raise SafetyError(
+                f"pre-flight check failed: controller {type(self._controller).__name__} "
+                f"raised {type(err).__name__}: {err}"
+            ) from err
+        if not out.inputs.is_finite():
+            raise SafetyError(
+                f"pre-flight check failed: controller output not finite: {out.inputs}"
+            )
+
+    def _prime_telemetry(self, timeout_s: float = 2.0) -> Telemetry | None:
+        """Lockstep only: the simulated vehicle's time (and telemetry) advance only with
+        setpoints while disarmed (flight.link.sim_vehicle), so send zero actuator controls until
+        a sample arrives. Zero inputs to a disarmed vehicle move nothing."""
+        if not self.lockstep:
+            return None
+        deadline = self._clock() + timeout_s
+        while self._clock() < deadline:
+            self._send(ActuatorInputs.zero())
+            time.sleep(0.005)
+            tel = self._vehicle.latest()
+            if tel is not None:
+                return tel
+        return None
 
     def arm(self) -> None:
         """CHECKED -> ARMED. Arming needs this explicit call (``qrbp fly --arm``)."""

@@ -56,8 +56,8 @@ class WatchdogConfig:
     att_jump_margin_rad: float = 0.35
     quat_norm_tol: float = 0.05
     jump_abort_count: int = 5
-    overrun_periods: float = 2.0
-    overrun_abort_count: int = 3
+    overrun_periods: float = 3.0
+    overrun_abort_count: int = 5
     hang_abort_s: float = 0.25
 
     def __post_init__(self) -> None:

@@ -47,15 +47,18 @@ class FakeVehicle:
 
     # -- plant
     def _loop(self) -> None:
+        last = time.monotonic()
         while not self._stop.wait(self._dt):
+            now = time.monotonic()
+            dt, last = min(now - last, 0.05), now  # real elapsed time, even on a loaded machine
             with self._lock:
                 u1 = self._u.u1 if self.armed else 0.0
                 acc = G * (1.0 - u1 / U_HOVER)
-                self._vz += acc * self._dt
-                self._z += self._vz * self._dt
+                self._vz += acc * dt
+                self._z += self._vz * dt
                 if self._z >= 0.0:
                     self._z, self._vz = 0.0, min(self._vz, 0.0)
-                self._t += self._dt
+                self._t += dt
                 pos = np.array([0.0, 0.0, self._z])
                 if self.nan_from_t_s is not None and self._t >= self.nan_from_t_s:
                     pos = np.array([np.nan, 0.0, self._z])
@@ -140,5 +143,5 @@ class AltitudeController:
             self.release.wait(5.0)  # a controller stuck inside update()
         ez = float(est.pos_ned_m[2] - sp.pos_ned_m[2])
         evz = float(est.vel_ned_m_s[2] - sp.vel_ned_m_s[2])
-        u1 = U_HOVER * (1.0 + (4.0 * ez + 3.0 * evz) / G)
+        u1 = U_HOVER * (1.0 + (16.0 * ez + 8.0 * evz) / G)
         return ControllerOutput(ActuatorInputs(u1, 0.0, 0.0, 0.0), (), {"ez_m": ez})

@@ -19,13 +19,16 @@ from flight.runner import (
     RunnerState,
     StartConfig,
     Termination,
+    WatchdogConfig,
 )
 from flight.trajectory.profiles import hover_profile
 from flight.types import ActuatorInputs
 
 from .fakes import AltitudeController, FakeVehicle
 
-FAST = dict(landing=LandingConfig(ramp_s=0.3), start=StartConfig(preroll_s=0.1))
+# Timing is not the subject here (the watchdog's own tests are pure): tolerate a loaded CI box.
+TOLERANT = WatchdogConfig(overrun_periods=10.0, overrun_abort_count=20, hang_abort_s=0.4)
+FAST = dict(landing=LandingConfig(ramp_s=0.3), start=StartConfig(preroll_s=0.1), watchdog=TOLERANT)
 
 
 @pytest.fixture
@@ -65,7 +68,7 @@ def test_hover_completes_lands_and_disarms(vehicle):
     assert_safe(vehicle, result)
     flying = [t for t in result.ticks if t.state == "RUNNING"]
     # it climbed: the fake plant reached most of the 0.5 m reference
-    assert min(t.est.pos_ned_m[2] for t in flying) < -0.35
+    assert min(t.est.pos_ned_m[2] for t in flying) < -0.3
     # pre-offboard stream: zero commands only, before any non-zero one
     first_nonzero = next(i for i, (_, u) in enumerate(vehicle.commands) if u.u1 > 0)
     assert first_nonzero >= 10

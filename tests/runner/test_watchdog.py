@@ -142,10 +142,13 @@ def test_time_going_back_is_a_jump():
     assert decisions[1].verdict is Verdict.HOLD and "time went back" in decisions[1].reason
 
 
+OVERRUN = WatchdogConfig(overrun_periods=2.0, overrun_abort_count=3)
+
+
 def test_overruns_hold_then_abort_after_n_in_a_row():
     late = 3 * PERIOD  # beyond 2 periods
     samples = [(est(t_s=k * PERIOD), 0.001, late) for k in range(3)]
-    decisions = run(samples)
+    decisions = run(samples, OVERRUN)
     assert [d.verdict for d in decisions] == [Verdict.HOLD, Verdict.HOLD, Verdict.ABORT]
     assert "overrun 3 ticks in a row" in decisions[2].reason
 
@@ -153,7 +156,7 @@ def test_overruns_hold_then_abort_after_n_in_a_row():
 def test_overrun_counter_resets_on_a_punctual_tick():
     late = 3 * PERIOD
     pattern = [late, late, 0.0, late, late, 0.0]
-    decisions = run([(est(t_s=k * PERIOD), 0.001, x) for k, x in enumerate(pattern)])
+    decisions = run([(est(t_s=k * PERIOD), 0.001, x) for k, x in enumerate(pattern)], OVERRUN)
     assert Verdict.ABORT not in [d.verdict for d in decisions]
 
 
@@ -164,7 +167,7 @@ def test_a_stall_aborts_at_once():
 
 def test_most_severe_verdict_wins():
     # late by one overrun (HOLD) and NaN telemetry (ABORT)
-    (d,) = run([(est(pos=(math.nan, 0, 0)), 0.001, 3 * PERIOD)])
+    (d,) = run([(est(pos=(math.nan, 0, 0)), 0.001, 4 * PERIOD)])
     assert d.verdict is Verdict.ABORT and "not finite" in d.reason
 
 
@@ -175,7 +178,7 @@ def test_most_severe_verdict_wins():
 )
 def test_never_ok_when_anything_is_out_of_bounds(age, late, x):
     (d,) = run([(est(pos=(x, 0.0, 0.0)), age, late)])
-    bad = age > CFG.stale_hold_s or late > 2 * PERIOD or not math.isfinite(x)
+    bad = age > CFG.stale_hold_s or late > CFG.overrun_periods * PERIOD or not math.isfinite(x)
     if bad:
         assert d.verdict is not Verdict.OK and d.reason
     else:

@@ -50,7 +50,7 @@ from mcap.stream_reader import StreamReader
 
 from flight.errors import LogFormatError
 from flight.log.recorder import MCAP_PROFILE
-from flight.log.table import LazyTopics, LogTable, Recovery, euler_frame
+from flight.log.table import LazyTopics, LogTable, Recovery, euler_frame, first_present
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OP_MESSAGE = 0x05
@@ -412,28 +412,55 @@ def _vec(topic: str, field_name: str, names: tuple[str, ...]) -> dict[str, tuple
     return {n: (topic, f"{field_name}[{i}]") for i, n in enumerate(names)}
 
 
-QRBP_NORMALIZED: dict[str, dict[str, tuple[str, str]]] = {
-    "attitude_sp": _vec("/reference", "attitude_cmd_rad", ("roll_rad", "pitch_rad", "yaw_rad")),
-    "rates": _vec("/state", "omega_frd_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
-    "rates_sp": _vec("/reference", "omega_cmd_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
-    "position": _vec("/state", "pos_ned_m", ("x_m", "y_m", "z_m")),
-    "position_sp": _vec("/reference", "pos_ned_m", ("x_m", "y_m", "z_m")),
-    "velocity": _vec("/state", "vel_ned_m_s", ("vx_m_s", "vy_m_s", "vz_m_s")),
-    "velocity_sp": _vec("/reference", "vel_ned_m_s", ("vx_m_s", "vy_m_s", "vz_m_s")),
-    "battery": {
-        "voltage_v": ("/battery", "voltage_v"),
-        "current_a": ("/battery", "current_a"),
-        "remaining": ("/battery", "remaining"),
-    },
-    "mode": {"mode": ("/mode", "mode")},
-    "vtol": {"vtol_state": ("/mode", "vtol_state")},
+_STATE_TOPICS = ("/state", "/truth")  # runner / bench write /state; qrbp simulate writes /truth
+
+
+def _candidates(
+    topics: tuple[str, ...], field_name: str, names: tuple[str, ...]
+) -> list[tuple[str, dict[str, str]]]:
+    return [(t, {n: f"{field_name}[{i}]" for i, n in enumerate(names)}) for t in topics]
+
+
+QRBP_CANDIDATES: dict[str, list[tuple[str, dict[str, str]]]] = {
+    "attitude_sp": _candidates(
+        ("/reference",), "attitude_cmd_rad", ("roll_rad", "pitch_rad", "yaw_rad")
+    ),
+    "rates": _candidates(_STATE_TOPICS, "omega_frd_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
+    "rates_sp": _candidates(("/reference",), "omega_cmd_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
+    "position": _candidates(_STATE_TOPICS, "pos_ned_m", ("x_m", "y_m", "z_m")),
+    "position_sp": _candidates(("/reference",), "pos_ned_m", ("x_m", "y_m", "z_m")),
+    "velocity": _candidates(_STATE_TOPICS, "vel_ned_m_s", ("vx_m_s", "vy_m_s", "vz_m_s")),
+    "velocity_sp": _candidates(("/reference",), "vel_ned_m_s", ("vx_m_s", "vy_m_s", "vz_m_s")),
+    "battery": [("/battery", {"voltage_v": "voltage_v"})],
+    "mode": [("/mode", {"mode": "mode"}), ("/runner", {"mode": "state"})],
+    "vtol": [("/mode", {"vtol_state": "vtol_state"})],
 }
+_OPTIONAL = {"battery": {"current_a": "current_a", "remaining": "remaining"}}
+
+
+def _picker(group: str) -> Callable[[LogTable], pd.DataFrame | None]:
+    """Lazy selection: the first candidate topic present (decoded only when asked for)."""
+
+    def pick(log: LogTable) -> pd.DataFrame | None:
+        present = {t: log.topics[t] for t, _ in QRBP_CANDIDATES[group] if t in log.topics}
+        found = first_present(present, QRBP_CANDIDATES[group])
+        if found is None:
+            return None
+        topic = next(iter(found.values()))[0]
+        frame = present[topic]
+        for common, src in _OPTIONAL.get(group, {}).items():
+            if src in frame.columns:
+                found[common] = (topic, src)
+        return pd.DataFrame({c: frame[src] for c, (_t, src) in found.items()})
+
+    return pick
 
 
 def _qrbp_attitude(log: LogTable) -> pd.DataFrame | None:
-    if "/state" not in log.topics:
+    topic = next((t for t in _STATE_TOPICS if t in log.topics), None)
+    if topic is None:
         return None
-    state = log.topics["/state"]
+    state = log.topics[topic]
     if "euler_rad[0]" in state.columns:
         cols = [f"euler_rad[{i}]" for i in range(3)]
         return state[cols].set_axis(["roll_rad", "pitch_rad", "yaw_rad"], axis=1)
@@ -510,9 +537,14 @@ def read_mcap(path: str | Path) -> LogTable:
         format="qrbp-mcap" if is_qrbp else "mcap",
         topics=LazyTopics(loaders),
         metadata=metadata,
-        normalized_map=QRBP_NORMALIZED if is_qrbp else {},
         recovery=recovery,
-        derived={"attitude": _qrbp_attitude, "actuators": _qrbp_actuators} if is_qrbp else {},
+        derived={
+            **{g: _picker(g) for g in QRBP_CANDIDATES},
+            "attitude": _qrbp_attitude,
+            "actuators": _qrbp_actuators,
+        }
+        if is_qrbp
+        else {},
     )
 
 

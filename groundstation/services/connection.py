@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import socket
 import threading
 import time
 from collections.abc import Callable
@@ -52,13 +51,6 @@ class HealthView:
         )
 
 
-def free_udp_port() -> int:
-    """A currently free UDP port on loopback (bound and released; the OS picks it)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 class VehicleConnection:
     """Owns the vehicle (and the embedded simulated one) for the ground station."""
 
@@ -77,35 +69,47 @@ class VehicleConnection:
         self.samples_received = 0
 
     # ---------------------------------------------------------------- opening
-    def start_simulated(self, stand: str = "free", speed: float = 1.0, seed: int = 0) -> None:
-        """Serve a simulated vehicle on a free loopback port and connect to it over MAVLink."""
-        from flight.link.sim_vehicle import SimVehicleServer
+    def start_simulated(
+        self,
+        stand: str = "free",
+        speed: float = 1.0,
+        seed: int = 0,
+        lockstep: bool = False,
+        telemetry_hz: float = 100.0,
+    ) -> None:
+        """Serve a simulated vehicle on a free loopback port and connect to it over MAVLink.
 
+        LINK's ``sim:`` URL starts a ``SimVehicleServer`` around a new ``flight.sim.Simulator``
+        and connects a real MAVLink client to it; closing the vehicle stops the server.
+        """
         from flight.link import open_vehicle
-        from flight.sim import Simulator
 
-        port = free_udp_port()
-        sim = Simulator(stand=stand, seed=seed)
-        server = SimVehicleServer(sim, [f"udpout:127.0.0.1:{port}"], speed=speed)
-        start = getattr(server, "start", None)
-        if callable(start):
-            start()
+        query = f"stand={stand}&speed={speed:g}&seed={seed}" + ("&lockstep=1" if lockstep else "")
+        vehicle = open_vehicle(f"sim:?{query}", telemetry_hz=telemetry_hz)
         try:
-            vehicle = open_vehicle(f"udpin:127.0.0.1:{port}")
             vehicle.connect(timeout_s=10.0)
         except BaseException:
-            _close_quietly(server)
+            _close_quietly(vehicle)
             raise
-        self._attach(vehicle, server, f"simulated vehicle ({stand}, {speed:g}x)")
+        self._attach(
+            vehicle, getattr(vehicle, "server", None), f"simulated vehicle ({stand}, {speed:g}x)"
+        )
         self.stand = stand
+        self.lockstep = lockstep
 
     def connect(self, url: str, backend: str = "pymavlink") -> None:
         """Connect to a real (or external simulated) vehicle at ``url``."""
         from flight.link import open_vehicle
 
         vehicle = open_vehicle(url, backend=backend)
-        vehicle.connect(timeout_s=10.0)
+        try:
+            vehicle.connect(timeout_s=10.0)
+        except BaseException:
+            _close_quietly(vehicle)
+            raise
         self._attach(vehicle, None, url)
+        self.stand = "free"
+        self.lockstep = False
 
     def _attach(self, vehicle: Vehicle, server: Any, label: str) -> None:
         self.close()
@@ -117,15 +121,13 @@ class VehicleConnection:
 
     def close(self) -> None:
         with self._lock:
-            vehicle, server, unsub = self._vehicle, self._server, self._unsubscribe
+            vehicle, unsub = self._vehicle, self._unsubscribe
             self._vehicle, self._server, self._unsubscribe = None, None, None
             self.label = "no vehicle"
         if unsub is not None:
             unsub()
         if vehicle is not None:
             _close_quietly(vehicle)
-        if server is not None:
-            _close_quietly(server)
 
     # ---------------------------------------------------------------- access
     @property

@@ -63,26 +63,30 @@ class HostStatus:
 
 
 def controller_options() -> dict[str, tuple[str, ...]]:
-    """Controller names and their gain sets, from CONTROL's package when it says so."""
+    """Controller names and their gain sets.
+
+    ``mrac`` is CONTROL's adaptive controller with the gain sets in ``flight/control/gains``;
+    ``baseline`` is what ``qrbp simulate`` and ``qrbp fly`` call baseline (MODEL's resolver), which
+    has no gain sets of its own.
+    """
     try:
         control = importlib.import_module("flight.control")
     except ImportError:
         return dict(FALLBACK_CONTROLLERS)
-    lister = getattr(control, "controller_options", None)
-    if callable(lister):
-        return {str(k): tuple(v) for k, v in lister().items()}
     gains_dir = Path(control.__file__).parent / "gains"
-    sets = tuple(sorted(p.stem for p in gains_dir.glob("*.toml")))
-    names = getattr(control, "CONTROLLER_NAMES", ("mrac",))
-    return {str(n): sets or FALLBACK_CONTROLLERS["mrac"] for n in names}
+    sets = tuple(sorted(p.stem for p in gains_dir.glob("*.toml"))) or FALLBACK_CONTROLLERS["mrac"]
+    return {"mrac": sets, "baseline": ("default",)}
 
 
 def build_controller(choice: ControllerChoice, rate_hz: float) -> Any:
-    from flight.control import build_controller as build  # CONTROL's factory
+    """The controller through the one resolver ``qrbp simulate`` and ``qrbp fly`` use."""
+    from flight.model.params import load_vehicle
+    from flight.simulate import resolve_controller
 
-    return build(
-        name=choice.name, gain_set=choice.gain_set, rate_hz=rate_hz, adaptation=choice.adaptation
-    )
+    options: dict[str, Any] = {}
+    if choice.name != "baseline":
+        options = {"gain_set": choice.gain_set, "adaptation": choice.adaptation}
+    return resolve_controller(choice.name, rate_hz, load_vehicle(), **options)
 
 
 class ControllerHost:

@@ -1,0 +1,158 @@
+"""End to end in real headless Chromium: the page, the 3D scene, uploads, control ownership, flights."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from gcs_helpers import wait_until
+
+from groundstation.panels.app import GcsServer
+from groundstation.services.station import Station, StationConfig
+
+pytestmark = pytest.mark.browser
+
+
+@pytest.fixture(scope="module")
+def gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
+    """A ground station without a vehicle (uploads, ownership, rendering)."""
+    station = Station(StationConfig(record_dir=tmp_path_factory.mktemp("flights")))
+    server = GcsServer(station, port=0)
+    try:
+        yield server
+    finally:
+        server.close()
+        station.close()
+
+
+@pytest.fixture(scope="module")
+def page(browser: Any, gcs: GcsServer) -> Iterator[Any]:
+    """One browser tab reused by the tests of this module (each page load costs seconds)."""
+    p = open_page(browser, gcs)
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+def release_if_held(page: Any) -> None:
+    button = page.get_by_role("button", name="Release control")
+    if button.is_visible():
+        button.click()
+        page.get_by_role("button", name="Take control").wait_for()
+
+
+def open_page(browser: Any, server: GcsServer) -> Any:
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.set_default_timeout(60_000)  # software WebGL on a busy 2-core machine is slow
+    page.goto(server.url)
+    page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
+    return page
+
+
+def take_control(page: Any) -> None:
+    page.get_by_role("button", name="Take control").click()
+    page.get_by_text("You hold control.").wait_for(timeout=10_000)
+
+
+def open_tab(page: Any, name: str) -> None:
+    page.get_by_role("tab", name=name).click()
+
+
+def upload(page: Any, name: str, content: bytes) -> None:
+    open_tab(page, "Trajectory")
+    with page.expect_file_chooser() as chooser:
+        page.get_by_role("button", name="Upload trajectory file").click()
+    chooser.value.set_files(
+        files=[{"name": name, "mimeType": "application/octet-stream", "buffer": content}]
+    )
+
+
+def pixel_std(png: bytes) -> float:
+    from PIL import Image
+
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+    return float(img.std())
+
+
+def test_page_loads_and_scene_renders(page: Any, gcs: GcsServer, tmp_path: Path) -> None:
+    # the 3D viewport sits between the docked control panel (left) and the plots (right)
+    clip = {"x": 420, "y": 150, "width": 360, "height": 500}
+    shot = wait_until(
+        lambda: (s := page.screenshot(clip=clip)) and pixel_std(s) > 8.0 and s,
+        20.0,
+        "a rendered scene (grid and vehicle)",
+    )
+    (tmp_path / "scene.png").write_bytes(shot)
+    assert pixel_std(shot) > 8.0
+    assert page.get_by_text("x north (m)").count() == 1  # the plots panel (Fig. 5.1 layout)
+    assert page.get_by_text("Nobody holds control").count() == 1
+    # the share button is hidden; a share request from the page would be refused server-side
+    assert page.get_by_role("button", name="Share").count() == 0
+
+
+def test_upload_through_the_widget(page: Any, gcs: GcsServer, shared_dir: Path) -> None:
+    try:
+        take_control(page)
+        data = (shared_dir / "data/acsl_trajectories/takeoff_1meter.json").read_bytes()
+        before = len(gcs.station.store.entries())
+        upload(page, "takeoff_1meter.json", data)
+        wait_until(
+            lambda: len(gcs.station.store.entries()) == before + 1, 10, "the upload to arrive"
+        )
+        entry = gcs.station.store.entries()[-1]
+        assert entry.name == "takeoff_1meter.json" and entry.trajectory.duration_s == pytest.approx(
+            4.0
+        )
+        page.get_by_text("4.0 s, up to 1.00 m high").first.wait_for(timeout=10_000)
+        page.get_by_role("button", name="Use for flight").click()
+        wait_until(lambda: gcs.station.store.selected is not None, 10, "selection")
+        assert gcs.station.store.selected.entry_id == entry.entry_id
+        page.get_by_text("Selected for flight: takeoff_1meter.json").wait_for(timeout=10_000)
+    finally:
+        release_if_held(page)
+
+
+def test_malformed_upload_shows_the_error_in_the_page(page: Any, gcs: GcsServer) -> None:
+    try:
+        take_control(page)
+        before = len(gcs.station.store.entries())
+        upload(page, "bad.csv", b"# frame: NED\nt_s,x_m,y_m,z_m\n0,0,0,0\n1,0,oops,0\n")
+        page.get_by_text(
+            "Error: bad.csv: line 4: field 'y_m' = 'oops'; expected a finite number"
+        ).wait_for(timeout=10_000)
+        assert len(gcs.station.store.entries()) == before
+    finally:
+        release_if_held(page)
+
+
+def test_second_browser_cannot_act_without_taking_control(
+    browser: Any, page: Any, gcs: GcsServer
+) -> None:
+    first = page
+    second = open_page(browser, gcs)
+    try:
+        take_control(first)
+        second.get_by_text("holds control; you are watching").wait_for(timeout=10_000)
+        n = len(gcs.station.store.entries())
+        open_tab(second, "Trajectory")
+        second.get_by_role("button", name="Add profile").click()
+        second.get_by_text("'add profile' refused: browser #").first.wait_for(timeout=10_000)
+        assert len(gcs.station.store.entries()) == n
+        second.get_by_role("button", name="Take control").click()
+        second.get_by_text("must release control before").first.wait_for(timeout=10_000)
+        # after the holder releases, the second browser takes control and acts
+        first.get_by_role("button", name="Release control").click()
+        wait_until(lambda: gcs.station.session.state().holder is None, 10, "release")
+        take_control(second)
+        second.get_by_role("button", name="Add profile").click()
+        wait_until(lambda: len(gcs.station.store.entries()) == n + 1, 10, "the profile to be added")
+        assert gcs.station.store.entries()[-1].name.startswith("hover")
+        second.get_by_role("button", name="Release control").click()
+    finally:
+        release_if_held(first)
+        second.close()

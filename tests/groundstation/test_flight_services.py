@@ -1,0 +1,106 @@
+"""Controller host and vehicle connection on the real simulated vehicle (MAVLink over loopback)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from gcs_helpers import wait_until
+
+from flight.errors import SafetyError
+from groundstation.services.controller_host import ControllerChoice, controller_options
+from groundstation.services.errors import ActionRefused
+from groundstation.services.station import Station, StationConfig
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture
+def station(tmp_path: Path) -> Iterator[Station]:
+    st = Station(StationConfig(record_dir=tmp_path / "flights"))
+    st.open_vehicle()
+    try:
+        yield st
+    finally:
+        st.close()
+
+
+def _select_short_hover(st: Station) -> None:
+    entry = st.store.add_profile("hover", hold_s=1.0)
+    st.store.select(entry.entry_id)
+
+
+def test_health_and_telemetry_of_the_simulated_vehicle(station: Station) -> None:
+    h = station.connection.health_view()
+    assert h.connected and not h.armed and h.prearm_ok and h.heartbeat_age_s < 2.0
+    assert 20.0 < h.battery_v < 26.0  # 6S pack
+    wait_until(lambda: len(station.history) > 10, 5.0, "telemetry samples")
+    s = station.history.series(None, 1000)
+    assert np.isnan(s.commanded).all()  # nothing commanded without a flight
+    assert np.all(np.abs(s.measured[:, 2]) < 0.05)  # resting on the ground
+
+
+def test_arming_needs_confirmation_trajectory_and_no_flight(station: Station) -> None:
+    host = station.host
+    check = host.arm_check()
+    assert not check.ok and "no trajectory selected" in check.problems
+    with pytest.raises(ActionRefused, match="no trajectory selected"):
+        host.arm(confirmed=True)
+    _select_short_hover(station)
+    with pytest.raises(SafetyError, match="explicit confirmation"):
+        host.arm(confirmed=False)
+    with pytest.raises(ActionRefused, match="no flight armed"):
+        host.start()
+    assert not station.connection.health().armed
+
+
+def test_hover_flight_records_commanded_and_measured(station: Station) -> None:
+    assert set(controller_options()) >= {"mrac", "baseline"}
+    _select_short_hover(station)
+    station.host.choose(ControllerChoice("baseline", "default"))
+    station.host.arm(confirmed=True)
+    assert station.connection.health().armed
+    station.host.start()
+    wait_until(
+        lambda: station.host.status().state in ("DISARMED", "ABORTED"), 30.0, "the flight to end"
+    )
+    status = station.host.status()
+    assert status.state == "DISARMED", status.reason
+    assert not station.connection.health().armed
+    s = station.history.series(None, 5000)
+    flown = ~np.isnan(s.commanded[:, 2])
+    assert flown.sum() > 100  # 50 Hz over several seconds
+    meas_z, cmd_z = s.channel("z")
+    assert cmd_z[flown].min() == pytest.approx(-1.0, abs=0.02)  # commanded 1 m up
+    assert meas_z[flown].min() < -0.8  # and it climbed
+    assert np.nanmax(np.abs(meas_z[flown] - cmd_z[flown])) < 0.4
+    # the recording was closed and reads back with the flight on it
+    path = wait_until(lambda: station.recording.last_path, 5.0, "the log to close")
+    from flight.log import read_log
+
+    log = read_log(path)
+    assert log.duration_s > 4.0
+    titles = [n.title for n in station.notices.recent()]
+    assert titles[-1] == "Flight ended"
+
+
+def test_emergency_stop_mid_flight_disarms(station: Station) -> None:
+    _select_short_hover(station)
+    station.host.choose(ControllerChoice("baseline", "default"))
+    station.host.arm(confirmed=True)
+    station.host.start()
+    wait_until(lambda: station.host.status().state == "RUNNING", 10.0, "the runner to fly")
+    wait_until(lambda: station.connection.latest().est.pos_ned_m[2] < -0.2, 10.0, "lift-off")
+    text = station.host.emergency_stop()
+    assert "runner stopped" in text and "force-disarmed" in text
+    wait_until(lambda: not station.connection.health().armed, 5.0, "the vehicle to disarm")
+    wait_until(lambda: station.host.status().state == "ABORTED", 5.0, "the runner to abort")
+    assert "EMERGENCY STOP" in station.host.status().reason
+
+
+def test_emergency_stop_without_a_flight_is_harmless(station: Station) -> None:
+    text = station.host.emergency_stop()
+    assert "force-disarmed" in text
+    assert not station.connection.health().armed

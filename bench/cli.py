@@ -14,6 +14,10 @@ from typing import Any
 
 from flight.errors import ConfigError, QrbpError
 
+FAST_TICK_S = 0.05
+"""Runner tick under --fast: each tick is one lockstep setpoint (20 Hz of simulated time, well
+above PX4's 2 Hz offboard minimum; 2.5 rotor time constants)."""
+
 EXPERIMENT_CMDS = {
     "characterize": None,
     "thrust": "thrust",
@@ -85,8 +89,20 @@ def register(parser: argparse.ArgumentParser) -> None:
         p.add_argument("--json", action="store_true")
         p.set_defaults(func=_cmd_tare if name == "tare" else _cmd_calibrate)
     p = sub.add_parser("fixture", help="attitude fixtures (Ch. 4.3): see 'qrbp bench fixture -h'")
-    _register_fixture(p)
+    if _selected_bench_command() in (None, "fixture"):
+        _register_fixture(p)  # imports bench.fixtures (scipy.signal: seconds) only when used
+    else:
+        p.set_defaults(func=lambda args: _fail("bench fixture: parser not loaded"))
     parser.set_defaults(func=lambda args: (parser.print_help(), 0)[1])
+
+
+def _selected_bench_command() -> str | None:
+    """The word after ``bench`` on the command line (``qrbp.cli`` selects modules the same way)."""
+    words = [a for a in sys.argv[1:] if not a.startswith("-")]
+    if "bench" in words:
+        i = words.index("bench")
+        return words[i + 1] if i + 1 < len(words) else None
+    return None
 
 
 def _register_fixture(p: argparse.ArgumentParser) -> None:
@@ -130,6 +146,8 @@ def _run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cells", type=Path, nargs="*", default=[], help="cell calibration JSONs")
     p.add_argument("--vehicle", type=Path, default=None, help="vehicle TOML (rotor geometry)")
     p.add_argument("--seed", type=int, default=0, help="simulation seed")
+    p.add_argument("--tick", type=float, default=None,
+                   help="runner tick, s (default 0.01; 0.05 with --fast)")  # fmt: skip
     p.add_argument("--lever", action="store_true", help="simulated cells with lever friction")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -253,7 +271,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         journal = Journal.resume(jpath, {k: header[k] for k in ("rig", "plan", "fingerprint")})
     else:
         journal = Journal.create(jpath, header)
-    tick_s = 0.01
+    tick_s = args.tick if args.tick is not None else (FAST_TICK_S if args.fast else 0.01)
     session = None
     stop = threading.Event()
     previous = _install_signals(stop)
@@ -400,8 +418,7 @@ def _fit_and_write(
 ) -> dict[str, Any]:
     from bench.calib_file import write_calibration
     from bench.fitting.geometry import arms_from_vehicle
-    from bench.fitting.maps import fit_stand, max_deviation_u
-    from bench.fitting.polymap import THESIS_MAPS
+    from bench.fitting.maps import deviation_from_thesis, fit_stand
     from bench.runlog import read_results
     from flight.log.recorder import software_version
 
@@ -424,7 +441,8 @@ def _fit_and_write(
                 "valid_range": list(m.valid_range),
                 "residual_rms": m.residual_rms,
                 "r2": m.r2,
-                "max_dev_from_thesis_u": max_deviation_u(m, THESIS_MAPS[k]),
+                "max_dev_from_thesis_u": deviation_from_thesis(m, k)["raw"],
+                "max_dev_from_thesis_anchored_u": deviation_from_thesis(m, k)["anchored"],
                 "hysteresis": fit.data[k].hysteresis,
             }
             for k, m in fit.inverse.items()
@@ -456,7 +474,8 @@ def _print_summary(s: dict[str, Any]) -> None:
             c = ", ".join(f"{x:.4g}" for x in m["coefficients"])
             print(f"  {k}: [{c}] on [{m['valid_range'][0]:.3g}, {m['valid_range'][1]:.3g}], "
                   f"RMS {m['residual_rms']:.4f}, R^2 {m['r2']:.4f}, "
-                  f"max |dU| vs thesis {m['max_dev_from_thesis_u']:.4f}")  # fmt: skip
+                  f"max |dU| vs thesis {m['max_dev_from_thesis_u']:.4f} "
+                  f"(through the origin {m['max_dev_from_thesis_anchored_u']:.4f})")  # fmt: skip
     for p in s.get("plots", []):
         print(f"  plot: {p}")
 
@@ -474,8 +493,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     calib_root = args.calib_root or Path("calib_data")
     from bench.calib_file import write_calibration
     from bench.fitting.geometry import arms_from_vehicle
-    from bench.fitting.maps import fit_stand, max_deviation_u
-    from bench.fitting.polymap import THESIS_MAPS
+    from bench.fitting.maps import fit_stand
     from flight.log.recorder import software_version
 
     params = None

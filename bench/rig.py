@@ -36,9 +36,10 @@ class LoadCell:
 
     ``newton_per_count`` and ``zero_counts`` are the counts-to-force calibration
     (force_n = (counts - zero_counts) * newton_per_count); ``qrbp bench calibrate`` refits them.
-    ``sign`` (+1/-1) orients the cell: the quantity reported is along body -z for thrust (positive
-    up the rotor axis) and about body +z (FRD) for torque. For ``moved`` cells the torque sign comes
-    from the spin direction of the rotor the cell is on.
+    ``sign`` (+1/-1) orients the cell: the quantity reported is the thrust along the rotor axis
+    (positive pushing the vehicle forward, +x^J = -z^P) and the reaction torque about z^P (the axis
+    of M_z^P, as ``flight.sim.LoadCells`` reports it). Cells read both signs, so a moved torque cell
+    mounted the same way on every rotor needs no SIGN(i) table (Alg. 4.2.4).
     """
 
     name: str
@@ -136,6 +137,15 @@ class BatteryWindow:
 
 
 @dataclass(frozen=True, slots=True)
+class SimSupply:
+    """How the simulated stand is powered: a bench supply of ``supply_v`` behind
+    ``resistance_ohm`` instead of the vehicle's battery (None: the vehicle's battery model)."""
+
+    supply_v: float | None
+    resistance_ohm: float
+
+
+@dataclass(frozen=True, slots=True)
 class Rig:
     """A complete, validated rig description."""
 
@@ -150,6 +160,7 @@ class Rig:
     battery: BatteryWindow
     slew_rate_per_s: float
     source: str
+    sim: SimSupply = SimSupply(None, 0.0)
 
     def cells_for(self, axis: Axis) -> tuple[LoadCell, ...]:
         return tuple(c for c in self.cells if c.axis == axis)
@@ -309,6 +320,13 @@ def parse_rig(raw: dict[str, Any], source: str = "<rig>") -> Rig:
     if not isinstance(cells_raw, list) or not cells_raw:
         raise ConfigError(f"{source}: no [[cell]] tables: a rig needs at least one load cell")
     cells = tuple(_parse_cell(c, i, source) for i, c in enumerate(cells_raw))
+    sim = SimSupply(None, 0.0)
+    if "sim" in raw:
+        st = top.table("sim")
+        sim = SimSupply(
+            supply_v=st.num("supply_v", lo=1.0, hi=100.0) if "supply_v" in st.raw else None,
+            resistance_ohm=st.num("supply_resistance_ohm", 0.002, lo=0.0, hi=1.0),
+        )
     rig = Rig(
         name=head.text("name"),
         description=head.text("description", ""),
@@ -321,6 +339,7 @@ def parse_rig(raw: dict[str, Any], source: str = "<rig>") -> Rig:
         battery=battery,
         slew_rate_per_s=slew,
         source=source,
+        sim=sim,
     )
     _check_consistency(rig)
     return rig

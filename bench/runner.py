@@ -86,7 +86,7 @@ class RunnerConfig:
     arm: the explicit user consent to arm the vehicle; param_timeout_s: per parameter call."""
 
     tick_s: float = 0.01
-    link_timeout_s: float = 1.0
+    link_timeout_s: float = 2.0
     arm: bool = False
     param_timeout_s: float = 2.0
     offboard_lead_s: float = 0.5
@@ -117,14 +117,17 @@ class RunResult:
     executed_steps: int
     zero_latency_s: float | None
     suspensions: int
+    loop_wall_s: float = 0.0
+    loop_waiting_s: float = 0.0
     events: list[str] = field(default_factory=list)
 
     @property
     def overhead_per_step_s(self) -> float:
-        """Wall time per executed step spent outside the clock's waits (the runner's own cost)."""
+        """Wall time per executed step spent outside the clock's waits (the runner's own cost:
+        sending, polling, checking, journaling), over the step loop only (not the set-up)."""
         if self.executed_steps == 0:
             return float("nan")
-        return (self.wall_s - self.waiting_wall_s) / self.executed_steps
+        return (self.loop_wall_s - self.loop_waiting_s) / self.executed_steps
 
 
 class _Suspend(Exception):
@@ -196,6 +199,8 @@ class StandRunner:
         self._zero_latency_s: float | None = None
         self._fault_t: float | None = None
         self._csv_file: Any = None
+        self._loop_wall_s = 0.0
+        self._loop_wait_s = 0.0
         self._csv: Any = None
 
     # ----- public ------------------------------------------------------------------------------
@@ -216,6 +221,7 @@ class StandRunner:
             self._prepare_vehicle()
             if start_idx > 0 and start_idx < len(steps):
                 self._restore(steps, start_idx)
+            loop_wall0, loop_wait0 = time.perf_counter(), self._waiting_wall_s
             for i in range(start_idx, len(steps)):
                 if i in done:
                     continue
@@ -227,6 +233,8 @@ class StandRunner:
                     results.append(result)
                     self._write_sample(i, result)
                 self._progress(i, len(steps), steps[i], sum(durations[i + 1 :]))
+                self._loop_wall_s = time.perf_counter() - loop_wall0
+                self._loop_wait_s = self._waiting_wall_s - loop_wait0
             self._ramp_to(ActuatorInputs.zero())
             self.journal.finish()
         except KeyboardInterrupt:
@@ -254,6 +262,8 @@ class StandRunner:
                 waiting_wall_s=self._waiting_wall_s,
                 executed_steps=executed,
                 zero_latency_s=self._zero_latency_s,
+                loop_wall_s=self._loop_wall_s,
+                loop_waiting_s=self._loop_wait_s,
                 suspensions=self._suspensions,
                 events=list(self._events),
             )

@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import can
@@ -29,6 +29,10 @@ LOCKSTEP_WAIT_S = 0.05
 """Wall time a lockstep sleep waits for the model to advance (a dropped link stops it)."""
 
 
+SPIN_S = 0.0001
+"""Poll period while waiting for the lockstep model (a busy loop would starve its thread)."""
+
+
 class LockstepClock:
     """Simulated time of a lockstep vehicle; ``sleep`` waits for the setpoint just sent to advance
     the model, then publishes the cell frames that fell due."""
@@ -38,18 +42,22 @@ class LockstepClock:
         self._stand = stand
         self._period_s = frame_period_s
         self._next_frame_s = self.now()
+        self._seen_s = self.now()
 
     def now(self) -> float:
-        with self._server.lock:
-            return float(self._server.simulator.t_s)
+        # a float attribute read is atomic; taking the server's lock here would contend with the
+        # physics thread on every poll
+        return float(self._server.simulator.t_s)
 
     def sleep(self, duration_s: float) -> None:
-        start = self.now()
+        """Wait until the model moved past the time seen at the end of the previous sleep (the
+        runner sends one setpoint before every sleep; it may already have been applied)."""
         deadline = time.monotonic() + LOCKSTEP_WAIT_S
-        t = start
-        while t <= start + 1e-12 and time.monotonic() < deadline:
-            time.sleep(0)
+        t = self.now()
+        while t <= self._seen_s + 1e-12 and time.monotonic() < deadline:
+            time.sleep(SPIN_S)
             t = self.now()
+        self._seen_s = t
         while self._next_frame_s <= t + 1e-9:
             self._stand.publish(self._period_s)
             self._next_frame_s += self._period_s
@@ -74,10 +82,30 @@ class SimSession:
         self.vehicle.close()
 
 
-def make_simulator(seed: int = 0) -> Any:
+def stand_params(rig: Rig) -> Any:
+    """MODEL's vehicle parameters, powered as the rig says (bench supply or vehicle battery)."""
+    from flight.model.params import load_vehicle
+
+    params = load_vehicle()
+    if rig.sim.supply_v is None:
+        return params
+    bat = params.battery
+    cell_v = rig.sim.supply_v / bat.cells
+    supply = replace(
+        bat,
+        capacity_ah=1.0e4,  # a supply does not run down
+        internal_resistance_ohm=rig.sim.resistance_ohm,
+        cell_full_v=cell_v + 1e-6,
+        cell_empty_v=cell_v - 1e-6,
+    )
+    return replace(params, battery=supply)
+
+
+def make_simulator(rig: Rig, seed: int = 0) -> Any:
     from flight.sim import Simulator
 
-    return Simulator(stand="thrust", seed=seed)
+    # the clamped stand has no dynamics faster than the 20 ms rotor lag: 250 Hz physics suffices
+    return Simulator(stand_params(rig), stand="thrust", seed=seed, physics_hz=250.0)
 
 
 def open_sim_session(
@@ -98,7 +126,7 @@ def open_sim_session(
     """
     from flight.link import open_vehicle
 
-    sim = simulator if simulator is not None else make_simulator(seed)
+    sim = simulator if simulator is not None else make_simulator(rig, seed)
     lock = "1" if fast else "0"
     vehicle = open_vehicle(f"sim:?stand=thrust&lockstep={lock}", simulator=sim)
     server = vehicle.server  # type: ignore[attr-defined]

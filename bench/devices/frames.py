@@ -48,15 +48,18 @@ def checksum(can_id: int, first7: bytes) -> int:
 
 def encode(frame: CellFrame) -> bytes:
     """The 8 data bytes of ``frame`` with its checksum."""
+    # ranges are enforced here, so cantools' (4x slower) strict checking is switched off
     data = bytearray(
         _message().encode(
             {
-                "value_counts": frame.value_counts,
-                "status": frame.status,
-                "sequence": frame.sequence & 0xFF,
-                "temperature_c": frame.temperature_c,
+                "value_counts": max(-(2**31), min(2**31 - 1, int(frame.value_counts))),
+                "status": int(frame.status) & 0xFF,
+                "sequence": int(frame.sequence) & 0xFF,
+                "temperature_c": max(-128, min(127, int(frame.temperature_c))),
                 "checksum": 0,
-            }
+            },
+            scaling=False,
+            strict=False,
         )
     )
     data[7] = checksum(frame.can_id, bytes(data[:7]))
@@ -70,7 +73,7 @@ def decode(can_id: int, data: bytes) -> CellFrame:
     if data[7] != checksum(can_id, bytes(data[:7])):
         raise GarbledFrame(f"id 0x{can_id:03X}: checksum mismatch")
     try:
-        sig = _message().decode(bytes(data), decode_choices=False)
+        sig = _message().decode(bytes(data), decode_choices=False, scaling=False)
     except Exception as err:  # cantools raises several types for bad payloads
         raise GarbledFrame(f"id 0x{can_id:03X}: {err}") from err
     return CellFrame(

@@ -94,9 +94,13 @@ class SimulatedCells:
         """One frame per cell for the truth now; ``dt_s`` since the previous call (drift)."""
         out = []
         b = self.behaviour
-        for st in self._cells.values():
+        states = list(self._cells.values())
+        n = len(states)
+        walk = b.drift_n_per_sqrt_s * np.sqrt(max(dt_s, 0.0)) * self._rng.normal(size=n)
+        noise = b.noise_n * self._rng.normal(size=n)
+        for st, dw, nz in zip(states, walk.tolist(), noise.tolist()):
             c = st.cell
-            st.drift_n += b.drift_n_per_sqrt_s * np.sqrt(max(dt_s, 0.0)) * self._rng.normal()
+            st.drift_n += dw
             true_n = self._true_force(c, thrust_n, torque_nm)
             if b.friction_n > 0:
                 held = true_n if st.held_n is None else st.held_n
@@ -104,9 +108,8 @@ class SimulatedCells:
                     held = true_n - np.sign(true_n - held) * b.friction_n
                 st.held_n = held
                 true_n = held
-            force = true_n + st.drift_n + b.noise_n * self._rng.normal()
+            force = true_n + st.drift_n + nz
             counts = int(round(force / c.newton_per_count)) + c.zero_counts
-            counts = int(np.clip(counts, -(2**31), 2**31 - 1))
             st.seq = (st.seq + 1 + st.fault.skip_sequence) & 0xFF
             st.fault.skip_sequence = 0
             if st.fault.silent:

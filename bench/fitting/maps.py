@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bench.fitting.geometry import MomentArms
-from bench.fitting.polymap import PolyMap, fit_polymap
+from bench.fitting.polymap import THESIS_MAPS, PolyMap, anchored_at_origin, fit_polymap
 from bench.fitting.reduce import MapData, PointResult, reduce_moment, reduce_thrust
 from bench.plans.stand import Experiment
 
@@ -30,26 +30,34 @@ class StandFit:
         return {k: d.hysteresis for k, d in self.data.items()}
 
 
-DEADBAND_FRACTION = 0.01
-"""U1 points with total thrust below this fraction of the largest are in the ESC deadband."""
+FLAT_RATIO = 0.7
+"""An end segment whose slope dq/du is below this fraction of its neighbour's is flat."""
 
 
 def invertible_mask(data: MapData) -> np.ndarray:
     """Points on which the inverse map U(quantity) is single-valued.
 
-    Decision: the thesis fitted all its points; here two kinds are left out of the inverse fit
-    (kept in the data and the forward fit): U1 points in the deadband (rotors idle, T ~ 0 for
-    several U1, so U1(T) is not a function there) and saturated points beyond the input at which
-    the quantity peaks (e.g. U1 near 1, where eq. 4.3 itself has no inverse: its maximum is
-    U1 = 0.955 at T = 88 N).
+    Decision: the thesis fitted all its points; here the flat ends are left out of the inverse
+    fit (kept in the data and the forward fit): the ESC dead band at low U1 (rotors idle, T ~ 0
+    for several U1) and saturation at the top (the ESC at full power above U1 ~ 0.92, where eq. 4.3
+    itself has no inverse: its maximum is U1 = 0.955 at T = 88 N). An end point is flat when the
+    slope dq/du of its segment (both sweep directions averaged) is below ``FLAT_RATIO`` times the
+    slope of the next segment inwards; such points are dropped from that end until one is not.
     """
-    u, q = data.u, data.quantity
-    keep = np.ones(u.size, dtype=bool)
-    if data.name == "U1":
-        keep &= q >= DEADBAND_FRACTION * np.max(q)
-    keep &= u <= u[np.argmax(q)]
-    keep &= u >= u[np.argmin(q)]
-    return keep
+    levels = np.unique(np.round(data.u, 9))
+    keep_levels = np.ones(levels.size, dtype=bool)
+    if levels.size >= 4:
+        q = np.array([data.quantity[np.round(data.u, 9) == v].mean() for v in levels])
+        slope = np.diff(q) / np.diff(levels)
+        lo, hi = 0, levels.size - 1
+        while hi - lo >= 3 and abs(slope[hi - 1]) < FLAT_RATIO * abs(slope[hi - 2]):
+            keep_levels[hi] = False
+            hi -= 1
+        while hi - lo >= 3 and abs(slope[lo]) < FLAT_RATIO * abs(slope[lo + 1]):
+            keep_levels[lo] = False
+            lo += 1
+    kept = set(levels[keep_levels].tolist())
+    return np.array([round(float(u), 9) in kept for u in data.u])
 
 
 def fit_map(data: MapData) -> tuple[PolyMap, PolyMap]:
@@ -92,3 +100,13 @@ def max_deviation_u(fitted: PolyMap, reference: PolyMap, n: int = 201) -> float:
     hi = min(fitted.valid_range[1], reference.valid_range[1])
     x = np.linspace(lo, hi, n)
     return float(np.max(np.abs(fitted(x) - reference(x))))
+
+
+def deviation_from_thesis(fitted: PolyMap, name: str) -> dict[str, float]:
+    """``raw``: max |U_fit - U_thesis| on the common range; ``anchored``: the same against the
+    thesis map shifted to pass through the origin (U2..U4, see ``anchored_at_origin``); for U1
+    both are the raw value (eq. 4.3 is absolute: T = 0 at no thrust)."""
+    ref = THESIS_MAPS[name]
+    raw = max_deviation_u(fitted, ref)
+    anchored = raw if name == "U1" else max_deviation_u(fitted, anchored_at_origin(ref))
+    return {"raw": raw, "anchored": anchored}

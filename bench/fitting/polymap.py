@@ -135,9 +135,11 @@ def monotonic_range(
                 cuts.append(float(r.real))
     cuts.sort()
     anchor = min(max(anchor, lo), hi)
+    # stop just short of an extremum so the derivative is strictly of one sign on the range
+    eps = 1e-6 * (hi - lo)
     for a, b in zip(cuts[:-1], cuts[1:]):
         if a <= anchor <= b:
-            return (a, b)
+            return (a + eps if a > lo else a, b - eps if b < hi else b)
     return (lo, hi)
 
 
@@ -174,3 +176,25 @@ THESIS_MAPS: dict[str, PolyMap] = {
     "U4": from_coefficients((6.71e-3, 1.56, -0.0624, -0.435), (-0.6, 0.6), "moment_z_nm", "u4"),
 }
 """The thesis's maps, eq. 4.3-4.6 (the numbers the simulated stand must reproduce)."""
+
+
+def anchored_at_origin(m: PolyMap) -> PolyMap:
+    """The map shifted along its input so that it passes through (0, 0).
+
+    Decision (THESIS_MAP #1, constants of eq. 4.4-4.6): Alg. 4.2.2-4.2.4 measure the *net* moment
+    against the same U1 with the moment input at zero, so every run of them gives M(U = 0) = 0 and
+    an inverse map through the origin. The printed constants (-0.00515, -0.0284, 6.71e-3) are biases
+    of the thesis's hand readings; the flight model (MODEL) therefore makes zero input give zero
+    moment, with its moment maps = the thesis's shifted along M to pass through the origin. This
+    is that shift: ``p_new(x) = p(x + x0)`` with ``p(x0) = 0``; comparisons with the thesis use it
+    for U2..U4 (and report the unshifted difference too).
+    """
+    poly = np.polynomial.Polynomial(m.coefficients)
+    roots = [r.real for r in (poly.roots()) if abs(r.imag) < 1e-9]
+    lo, hi = m.usable_range
+    inside = [r for r in roots if lo <= r <= hi] or roots
+    x0 = min(inside, key=abs)
+    shifted = poly(np.polynomial.Polynomial([x0, 1.0]))
+    coef = tuple(float(c) for c in shifted.coef) + (0.0,) * (m.degree + 1 - len(shifted.coef))
+    rng = (m.valid_range[0] - x0, m.valid_range[1] - x0)
+    return from_coefficients(coef, rng, m.input, m.output)

@@ -100,7 +100,8 @@ def test_monotonic_range_of_eq_4_4_stops_at_its_peak() -> None:
 
 def test_monotonic_range_plain() -> None:
     assert monotonic_range([0, 1], (-1, 1), 0) == (-1, 1)
-    assert monotonic_range([0, 0, 1], (-1, 2), 1.0) == (0.0, 2)
+    lo, hi = monotonic_range([0, 0, 1], (-1, 2), 1.0)
+    assert lo == pytest.approx(0.0, abs=1e-5) and lo > 0 and hi == 2
 
 
 def test_fit_refuses_too_few_points() -> None:
@@ -126,3 +127,17 @@ def test_calibration_file_roundtrip(tmp_path) -> None:
     again = write_calibration(fit, "sim-4cell", tmp_path / "calib", None, "0.1.0", stamp="T1")
     assert again != path and again.exists()
     assert not list((tmp_path / "calib" / "sim-4cell").glob(".*tmp"))
+
+
+def test_calibration_file_loads_in_the_controllers(tmp_path) -> None:
+    from flight.control.thrust_maps import load_calibration
+
+    fit = fit_stand(synthetic_results(noise=0.005, seed=1), ARMS)
+    path = write_calibration(fit, "sim-4cell", tmp_path, None, "0.1.0", stamp="T2")
+    cal = load_calibration(path)
+    assert cal.rig == "sim-4cell"
+    assert cal.maps["U2"].coefficients == fit.inverse["U2"].coefficients
+    # the controllers' inverse of our U1 map gives back the thrust our forward data had
+    d = fit.data["U1"]
+    k = int(np.argmin(abs(d.u - 0.5)))
+    assert cal.maps["U1"].inverse(0.5) == pytest.approx(d.quantity[k], rel=0.02)

@@ -418,7 +418,7 @@ def _fit_and_write(
 ) -> dict[str, Any]:
     from bench.calib_file import write_calibration
     from bench.fitting.geometry import arms_from_vehicle
-    from bench.fitting.maps import deviation_from_thesis, fit_stand
+    from bench.fitting.maps import fit_stand
     from bench.runlog import read_results
     from flight.log.recorder import software_version
 
@@ -433,24 +433,30 @@ def _fit_and_write(
     # a resumed run's MCAP holds only the last part; its journal holds every sample
     source = log if log.exists() and not getattr(args, "resume", False) else journal
     path = write_calibration(fit, rig_name, calib_root, source, software_version())
-    summary: dict[str, Any] = {
-        "calib_file": str(path),
-        "maps": {
-            k: {
-                "coefficients": list(m.coefficients),
-                "valid_range": list(m.valid_range),
-                "residual_rms": m.residual_rms,
-                "r2": m.r2,
-                "max_dev_from_thesis_u": deviation_from_thesis(m, k)["raw"],
-                "max_dev_from_thesis_anchored_u": deviation_from_thesis(m, k)["anchored"],
-                "hysteresis": fit.data[k].hysteresis,
-            }
-            for k, m in fit.inverse.items()
-        },
-    }
+    summary: dict[str, Any] = {"calib_file": str(path), "maps": _maps_summary(fit)}
     if not getattr(args, "no_plots", False):
         summary["plots"] = _plots(fit, out)
     return summary
+
+
+def _maps_summary(fit: Any) -> dict[str, Any]:
+    from bench.fitting.maps import deviation_from_thesis
+
+    out = {}
+    for k, m in fit.inverse.items():
+        dev = deviation_from_thesis(m, k)
+        out[k] = {
+            "input": m.input,
+            "coefficients": list(m.coefficients),
+            "valid_range": list(m.valid_range),
+            "monotonic_range": list(m.monotonic_range),
+            "residual_rms": m.residual_rms,
+            "r2": m.r2,
+            "max_dev_from_thesis_u": dev["raw"],
+            "max_dev_from_thesis_anchored_u": dev["anchored"],
+            "hysteresis": fit.data[k].hysteresis,
+        }
+    return out
 
 
 def _plots(fit: Any, out: Path) -> list[str]:
@@ -506,16 +512,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     summary = {
         "calib_file": str(path),
         "points": len(results),
-        "maps": {
-            k: {
-                "coefficients": list(m.coefficients),
-                "valid_range": list(m.valid_range),
-                "residual_rms": m.residual_rms,
-                "r2": m.r2,
-                "max_dev_from_thesis_u": max_deviation_u(m, THESIS_MAPS[k]),
-            }
-            for k, m in fit.inverse.items()
-        },  # fmt: skip
+        "maps": _maps_summary(fit),
         "plots": _plots(fit, out),
         "status": "completed",
         "steps_done": len(results),

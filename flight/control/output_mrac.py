@@ -140,8 +140,13 @@ def output_mrac_derivatives(
     y_cmd: Mat,
     phi: Mat,
     adaptive: bool = True,
+    integrate: Mat | None = None,
 ) -> OutputMracState:
-    """Time derivatives of the controller's states (eq. 3.51, 3.54 and the output integral)."""
+    """Time derivatives of the controller's states (eq. 3.51, 3.54 and the output integral).
+
+    ``integrate`` (m booleans, default all) freezes the output integral of the outputs marked
+    False (anti-windup while the caller limits that output's error).
+    """
     x = np.concatenate([state.e_yi, x_p])
     m = params.k_x.shape[0]
     e = x - state.x_ref
@@ -157,8 +162,11 @@ def output_mrac_derivatives(
         )
     else:
         k_dot = np.zeros_like(state.k_tilde)
+    e_y_dot = params.c[:, m:] @ x_p - y_cmd
+    if integrate is not None:
+        e_y_dot = np.where(integrate, e_y_dot, 0.0)
     return OutputMracState(
-        e_yi=params.c[:, m:] @ x_p - y_cmd,
+        e_yi=e_y_dot,
         x_ref=params.a_ref @ state.x_ref + params.b_ref @ y_cmd,  # eq. 3.51
         k_tilde=k_dot,
     )
@@ -172,10 +180,11 @@ def output_mrac_step(
     phi: Mat,
     dt_s: float,
     adaptive: bool = True,
+    integrate: Mat | None = None,
 ) -> tuple[OutputMracState, Mat, Mat]:
     """Control of this tick and the states one tick later. Returns ``(state, u, e~)``."""
     u, _, _ = output_mrac_control(params, state, x_p, phi, adaptive)
-    d = output_mrac_derivatives(params, state, x_p, y_cmd, phi, adaptive)
+    d = output_mrac_derivatives(params, state, x_p, y_cmd, phi, adaptive, integrate)
     e = np.concatenate([state.e_yi, x_p]) - state.x_ref
     new = OutputMracState(
         e_yi=state.e_yi + dt_s * d.e_yi,

@@ -277,7 +277,17 @@ def render_png(fig: Figure, out: Path) -> None:
             fontsize=7,
         )
     mpl_fig.suptitle(fig.title, fontsize=10)
-    mpl_fig.tight_layout(rect=(0, 0.03 if colors else 0, 1, 0.97))
+    # fixed margins instead of tight_layout: tight_layout lays every tick label out once more,
+    # which costs more than drawing the (decimated) data
+    height_in = mpl_fig.get_figheight()
+    mpl_fig.subplots_adjust(
+        left=0.07,
+        right=0.98,
+        top=1.0 - 0.8 / height_in,
+        bottom=(0.75 if colors else 0.5) / height_in,
+        hspace=0.45,
+        wspace=0.18,
+    )
     tmp = out.with_name(out.name + ".tmp")
     mpl_fig.savefig(tmp, dpi=110, format="png")
     plt.close(mpl_fig)

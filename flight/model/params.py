@@ -160,9 +160,13 @@ class VehicleParams:
 
         ``aero`` scales every wing force (``AeroParams.force_scale``).
         """
-        for label, value in (("mass", mass), ("inertia", inertia), ("aero", aero)):
+        for label, value in (("mass", mass), ("inertia", inertia)):
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(f"{label} scale factor: expected a positive number, got {value}")
+        if not (np.isfinite(aero) and aero >= 0):
+            raise ConfigError(
+                f"aero scale factor: expected a number >= 0 (0: no wings), got {aero}"
+            )
         new_aero = replace(self.aero, force_scale=self.aero.force_scale * aero)
         return replace(
             self,

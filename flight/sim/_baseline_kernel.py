@@ -25,7 +25,9 @@ G_TMAX = 13
 G_C0 = 14
 G_C1 = 15
 G_C2 = 16
-NG = 17
+G_POS_P_XY = 17
+G_VEL_P_XY = 18
+NG = 19
 
 
 @njit(cache=True)
@@ -42,14 +44,16 @@ def baseline_step(
     """out: u1..u4 (0:4), saturation flags u1..u4 (4:8), thrust_n (8), e_R (9:12).
     ``integ`` (3) is updated in place."""
     e_p = sp_pos - pos
-    v_sat = g[G_POS_P] * e_p
+    kp = np.array([g[G_POS_P_XY], g[G_POS_P_XY], g[G_POS_P]])
+    kv = np.array([g[G_VEL_P_XY], g[G_VEL_P_XY], g[G_VEL_P]])
+    v_sat = kp * e_p
     n = math.sqrt(v_sat @ v_sat)
     if n > g[G_VMAX]:
         v_sat = v_sat * (g[G_VMAX] / n)
     v_cmd = sp_vel + v_sat
     for i in range(3):
         integ[i] = min(max(integ[i] + g[G_POS_I] * e_p[i] * g[G_DT], -g[G_INT_LIM]), g[G_INT_LIM])
-    a_des = sp_acc + g[G_VEL_P] * (v_cmd - vel) + integ
+    a_des = sp_acc + kv * (v_cmd - vel) + integ
     f = g[G_MASS] * a_des
     f[2] -= g[G_MASS] * g[G_GRAV]
     up = -f[2]
@@ -95,9 +99,9 @@ def baseline_step(
     e_mat = 0.5 * (r_d.T @ r_p - r_p.T @ r_d)
     e_r = np.array([e_mat[2, 1], e_mat[0, 2], e_mat[1, 0]])
     w_p = np.array([omega[2], omega[1], -omega[0]])
-    kp = np.array([g[G_ATT_P], g[G_ATT_P], g[G_YAW_P]])
+    ka = np.array([g[G_ATT_P], g[G_ATT_P], g[G_YAW_P]])
     kd = np.array([g[G_ATT_D], g[G_ATT_D], g[G_YAW_D]])
-    moment = -(inertia_p @ (kp * e_r + kd * w_p)) + _cross(w_p, inertia_p @ w_p)
+    moment = -(inertia_p @ (ka * e_r + kd * w_p)) + _cross(w_p, inertia_p @ w_p)
     t = min(thrust, g[G_TMAX])
     out[4] = 1.0 if thrust > g[G_TMAX] else 0.0
     out[0] = g[G_C0] + g[G_C1] * t + g[G_C2] * t * t if t > 0.0 else 0.0

@@ -9,7 +9,8 @@ Quadcopter-mode cascaded controller in the Pixhawk frame P (nose up, P level in 
 - inputs: U1 from eq. 4.3, U2..U4 from eq. 4.4-4.6 (the vehicle file's maps, each evaluated only on
   its monotonic branch and clamped there: decision #3), saturation reported.
 
-Gains are hand-set for the default vehicle (position 1.8 rad/s, attitude 12 rad/s, yaw 5 rad/s).
+Gains are hand-set for the default vehicle (position loop about 2 rad/s, attitude 12 rad/s, yaw
+5 rad/s).
 It flies the hover and forward profiles in quadcopter mode; it does not transition.
 """
 
@@ -32,10 +33,12 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class BaselineGains:
-    pos_p: float = 1.2  # 1/s: velocity command per metre of error
-    vel_p: float = 3.0  # 1/s
-    pos_i: float = 0.6  # 1/s^2 (absorbs mass / thrust-map errors)
-    v_max_m_s: float = 2.5
+    pos_p: float = 2.0  # 1/s: vertical velocity command per metre of error
+    vel_p: float = 7.0  # 1/s: vertical
+    pos_p_xy: float = 1.0  # 1/s: horizontal (gentler: pitch authority is about 1.2 N m)
+    vel_p_xy: float = 2.5  # 1/s: horizontal
+    pos_i: float = 3.0  # 1/s^3 (absorbs mass / thrust-map errors)
+    v_max_m_s: float = 2.0
     tilt_max_rad: float = math.radians(35.0)
     att_p: float = 144.0  # rad/s^2 per rad (12 rad/s)
     att_d: float = 19.2  # 1/s (damping 0.8)
@@ -80,6 +83,7 @@ class BaselineController:
         g = self.gains
         v = np.zeros(bk.NG)
         v[bk.G_POS_P], v[bk.G_VEL_P], v[bk.G_POS_I] = g.pos_p, g.vel_p, g.pos_i
+        v[bk.G_POS_P_XY], v[bk.G_VEL_P_XY] = g.pos_p_xy, g.vel_p_xy
         v[bk.G_VMAX], v[bk.G_TILT] = g.v_max_m_s, g.tilt_max_rad
         v[bk.G_ATT_P], v[bk.G_ATT_D], v[bk.G_YAW_P], v[bk.G_YAW_D] = (
             g.att_p,

@@ -277,6 +277,30 @@ class Simulator:
         v, _ = k.bus_state(self._p, state)
         return float(v)
 
+    def set_state(
+        self,
+        pos_ned_m: Array | None = None,
+        vel_ned_m_s: Array | None = None,
+        q_wxyz: Array | None = None,
+        omega_frd_rad_s: Array | None = None,
+        rotor_thrust_n: Array | None = None,
+    ) -> None:
+        """Overwrite parts of the true state (tests, initial conditions); the rest is kept."""
+        x = self._x
+        if pos_ned_m is not None:
+            x[k.X_POS : k.X_POS + 3] = pos_ned_m
+        if vel_ned_m_s is not None:
+            x[k.X_VEL : k.X_VEL + 3] = vel_ned_m_s
+        if q_wxyz is not None:
+            q = np.asarray(q_wxyz, dtype=float)
+            x[k.X_Q : k.X_Q + 4] = q / np.linalg.norm(q)
+        if omega_frd_rad_s is not None:
+            x[k.X_W : k.X_W + 3] = omega_frd_rad_s
+        if rotor_thrust_n is not None:
+            t = np.clip(np.asarray(rotor_thrust_n, dtype=float), 0.0, None)
+            x[k.X_N : k.X_N + 4] = np.sqrt(t / self._p[k.P_TREF])
+        self._ring[:] = x
+
     def state_vector(self) -> Array:
         """Copy of the raw kernel state (layout in ``flight.sim._kernel``; for fast recording)."""
         return self._x.copy()

@@ -117,7 +117,7 @@ def test_scaled_copy() -> None:
     s = p.scaled(mass=1.1, inertia=0.8, aero=1.2)
     assert s.mass_kg == pytest.approx(2.64)
     np.testing.assert_allclose(s.inertia_kgm2, 0.8 * p.inertia_kgm2)
-    assert s.aero.air_density_kg_m3 == pytest.approx(1.2 * p.aero.air_density_kg_m3)
+    assert s.aero.force_scale == pytest.approx(1.2)
     assert p.mass_kg == 2.4  # frozen original untouched
     with pytest.raises(ConfigError, match="mass scale"):
         p.scaled(mass=0.0)

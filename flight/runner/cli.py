@@ -11,6 +11,7 @@ import argparse
 import dataclasses
 import importlib
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -108,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         vehicle.close()
     summary = result_summary(result)
     if args.json:
-        print(json.dumps(summary, default=_json_default))
+        print(json.dumps(json_safe(summary), allow_nan=False))
     else:
         _print_human(summary, args.out)
     if result.termination is Termination.INTERRUPTED:
@@ -137,8 +138,15 @@ def result_summary(result: RunResult) -> dict[str, Any]:
     return summary
 
 
-def _json_default(value: Any) -> Any:
-    raise TypeError(f"not JSON serializable: {value!r}")
+def json_safe(value: Any) -> Any:
+    """NaN and inf become null (strict JSON; a run without flown ticks has no metrics)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value
 
 
 def _print_human(summary: dict[str, Any], out: Path | None) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -71,8 +72,10 @@ class LockstepPacer:
 
     A sample counts as the next step's once its vehicle time has advanced by at least half a
     period, so several telemetry messages of one simulated step do not fire several ticks. When
-    nothing arrives within ``timeout_s`` the tick fires with the old sample and the watchdog judges
-    its age.
+    nothing arrives for ``nudge_after_s`` the last command is re-sent (``nudge``): a setpoint
+    that arrived just before the vehicle entered OFFBOARD advanced nothing, and without a new one
+    both sides would wait for each other. When nothing arrives within ``timeout_s`` the tick fires
+    with the old sample and the watchdog judges its age.
     """
 
     def __init__(
@@ -81,9 +84,13 @@ class LockstepPacer:
         rate_hz: float,
         timeout_s: float,
         clock: Clock = time.monotonic,
+        nudge: Callable[[], None] | None = None,
+        nudge_after_s: float = 0.05,
     ):
         self.period_s = 1.0 / rate_hz
         self._timeout_s = timeout_s
+        self._nudge = nudge
+        self._nudge_after_s = nudge_after_s
         self._clock = clock
         self._cond = threading.Condition()
         self._latest: Telemetry | None = vehicle.latest()
@@ -101,8 +108,14 @@ class LockstepPacer:
 
     def wait_next(self) -> Tick:
         start = self._clock()
+        deadline = start + self._timeout_s
         with self._cond:
-            self._cond.wait_for(self._fresh, timeout=self._timeout_s)
+            while not self._fresh():
+                remaining = deadline - self._clock()
+                if remaining <= 0:
+                    break
+                if not self._cond.wait_for(self._fresh, min(remaining, self._nudge_after_s)):
+                    self._nudge_locked()
             tel = self._latest
             fresh = self._fresh()
         now = self._clock()
@@ -112,6 +125,18 @@ class LockstepPacer:
             self._last_t_s = tel.est.t_s
             return Tick(now, 0.0, tel, 0.0)
         return Tick(now, 0.0, tel, now - start)
+
+    def _nudge_locked(self) -> None:
+        # A setpoint that crossed the vehicle's switch into OFFBOARD was taken in real-time mode
+        # and advanced nothing: both sides would wait for each other. Re-sending the last command
+        # advances the vehicle one step (the telemetry callback needs the lock: release it).
+        if self._nudge is None:
+            return
+        self._cond.release()
+        try:
+            self._nudge()
+        finally:
+            self._cond.acquire()
 
     def time_s(self, tick: Tick) -> float:
         if tick.telemetry is None:

@@ -17,7 +17,9 @@ MAVSDK-style setpoint re-sending would hide a hung loop from PX4 (facts.md).
 
 from __future__ import annotations
 
+import contextlib
 import enum
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -153,6 +155,10 @@ class ControllerRunner:
     lockstep
         Pace the loop by the vehicle's answers instead of the wall clock (simulated vehicle in
         lockstep mode): each command is followed by a wait for the next step's telemetry.
+    realtime_priority
+        Opt-in: run the loop thread under Linux ``SCHED_FIFO`` at this priority (1..99) so other
+        processes cannot delay ticks (needs CAP_SYS_NICE; refused -> an event is logged and the
+        loop runs at normal priority). The loop sleeps every tick, so it cannot starve the CPU.
     """
 
     def __init__(
@@ -167,6 +173,7 @@ class ControllerRunner:
         lockstep: bool = False,
         landing: LandingConfig = LandingConfig(),  # noqa: B008
         start: StartConfig = StartConfig(),  # noqa: B008
+        realtime_priority: int | None = None,
     ):
         if not (np.isfinite(rate_hz) and 1.0 <= rate_hz <= 2000.0):
             raise SafetyError(f"runner rate_hz = {rate_hz!r}; expected 1..2000 Hz")
@@ -179,10 +186,12 @@ class ControllerRunner:
         self.landing = landing
         self.start_cfg = start
         self.lockstep = lockstep
+        self.realtime_priority = realtime_priority
         self._clock = clock
         self._lock = threading.RLock()
         self._send_lock = threading.Lock()
         self._outputs_blocked = False
+        self._last_sent = ActuatorInputs.zero()
         self._state = RunnerState.IDLE
         self._reason = ""
         self._verdict = Verdict.OK.name
@@ -248,6 +257,8 @@ class ControllerRunner:
         """
         with self._lock:
             self._require(RunnerState.CHECKED)
+        # telemetry first: right after connecting the vehicle may still be starting up
+        tel = self._vehicle.latest() or self._prime_telemetry()
         try:
             health = self._vehicle.health()
         except LinkError as err:
@@ -261,7 +272,6 @@ class ControllerRunner:
             problems.append("sensors unhealthy (SYS_STATUS)")
         if not health.prearm_ok:
             problems.append("pre-arm checks failing (SYS_STATUS bit 28)")
-        tel = self._vehicle.latest() or self._prime_telemetry()
         if tel is None:
             problems.append("no telemetry received")
         else:
@@ -296,15 +306,17 @@ class ControllerRunner:
                 f"pre-flight check failed: controller output not finite: {out.inputs}"
             )
 
-    def _prime_telemetry(self, timeout_s: float = 2.0) -> Telemetry | None:
-        """Lockstep only: the simulated vehicle's time (and telemetry) advance only with
-        setpoints while disarmed (flight.link.sim_vehicle), so send zero actuator controls until
-        a sample arrives. Zero inputs to a disarmed vehicle move nothing."""
-        if not self.lockstep:
-            return None
+    def _prime_telemetry(self, timeout_s: float = 10.0) -> Telemetry | None:
+        """Wait (bounded) for the first telemetry sample right after connecting.
+
+        In lockstep the simulated vehicle's time (and telemetry) advance only with setpoints
+        while disarmed (flight.link.sim_vehicle), so zero actuator controls are sent meanwhile;
+        zero inputs to a disarmed vehicle move nothing.
+        """
         deadline = self._clock() + timeout_s
         while self._clock() < deadline:
-            self._send(ActuatorInputs.zero())
+            if self.lockstep:
+                self._send(ActuatorInputs.zero())
             time.sleep(0.005)
             tel = self._vehicle.latest()
             if tel is not None:
@@ -397,9 +409,14 @@ class ControllerRunner:
     # ------------------------------------------------------------------ outputs
     def _send(self, u: ActuatorInputs) -> None:
         with self._send_lock:
-            self._vehicle.send_actuator_controls(
-                ActuatorInputs.zero() if self._outputs_blocked else u
-            )
+            u = ActuatorInputs.zero() if self._outputs_blocked else u
+            self._vehicle.send_actuator_controls(u)
+            self._last_sent = u
+
+    def _resend_last(self) -> None:
+        with self._send_lock:
+            last = self._last_sent
+        self._send(last)
 
     def _block_outputs(self) -> bool:
         """Block all further non-zero commands and send zero; True when the zero went out."""
@@ -441,6 +458,7 @@ class ControllerRunner:
         self._last_tick_end_s = self._clock()
         guard.start()
         pacer: Pacer | None = None
+        restore_sched = self._enter_realtime()
         try:
             pacer = self._make_pacer()
             termination, reason = self._loop(pacer)
@@ -458,6 +476,7 @@ class ControllerRunner:
         finally:
             guard_stop.set()
             zeroed = self._block_outputs()
+            restore_sched()
             disarmed, err_text = self._disarm(force=not graceful)
             if err_text:
                 errors.append(err_text)
@@ -513,10 +532,32 @@ class ControllerRunner:
         )
         self._done.set()
 
+    def _enter_realtime(self) -> Callable[[], None]:
+        """SCHED_FIFO for the calling (loop) thread if asked; returns how to undo it."""
+        prio = self.realtime_priority
+        if prio is None or not hasattr(os, "sched_setscheduler"):
+            return lambda: None
+        try:
+            before = os.sched_getscheduler(0), os.sched_getparam(0)
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(prio)))
+        except (PermissionError, OSError) as err:
+            self._log.event(0.0, "warning", f"real-time priority {prio} refused: {err}")
+            return lambda: None
+
+        def restore() -> None:
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, before[0], before[1])
+
+        return restore
+
     def _make_pacer(self) -> Pacer:
         if self.lockstep:
             return LockstepPacer(
-                self._vehicle, self.rate_hz, self.watchdog.stale_abort_s * 1.2, self._clock
+                self._vehicle,
+                self.rate_hz,
+                self.watchdog.lockstep_timeout_s,
+                self._clock,
+                nudge=self._resend_last,
             )
         return WallPacer(self._vehicle, self.rate_hz, self._clock)
 
@@ -524,7 +565,7 @@ class ControllerRunner:
         """Zero and disarm from outside the loop when the loop stops ticking."""
         limit_s = self.watchdog.hang_abort_s
         if self.lockstep:
-            limit_s += self.watchdog.stale_abort_s * 1.2
+            limit_s += self.watchdog.lockstep_timeout_s
         while not stop.wait(0.02):
             silent_s = self._clock() - self._last_tick_end_s
             if silent_s > limit_s + 1.0 / self.rate_hz:
@@ -563,6 +604,9 @@ class ControllerRunner:
             wd, decision = assess(self.watchdog, wd, self._observe(tick, pacer.period_s))
             if decision.verdict is Verdict.ABORT:
                 raise _Abort(Termination.WATCHDOG, decision.reason)
+            if self._landed_by_vehicle(ref, tick.telemetry):
+                how = Termination.LANDED_ON_REQUEST if landed_on_request else Termination.COMPLETED
+                return how, "the vehicle detected the landing and disarmed (COM_DISARM_LAND)"
             off_mode_since = self._check_mode(tick.telemetry, tick.now_s, off_mode_since)
             sp = self._setpoint(ref, t_s, origin)
             est = tick.telemetry.est if tick.telemetry is not None else None
@@ -714,6 +758,10 @@ class ControllerRunner:
                 f"tracking error {err_m:.2f} m beyond the limit "
                 f"{self.start_cfg.max_tracking_error_m:g} m",
             )
+
+    def _landed_by_vehicle(self, ref: _Reference, tel: Telemetry | None) -> bool:
+        """PX4 disarms by itself once landed (COM_DISARM_LAND): during landing that is the end."""
+        return ref.phase in (_Phase.DESCENT, _Phase.RAMP) and tel is not None and not tel.armed
 
     def _check_mode(self, tel: Telemetry | None, now_s: float, since: float | None) -> float | None:
         if tel is None:

@@ -58,7 +58,10 @@ class WatchdogConfig:
     jump_abort_count: int = 5
     overrun_periods: float = 3.0
     overrun_abort_count: int = 5
-    hang_abort_s: float = 0.25
+    hang_abort_s: float = 0.5
+    lockstep_timeout_s: float = 2.0
+    """Lockstep only: wall time to wait for the simulated vehicle's next answer. Simulated time
+    stands still meanwhile, so a slow answer (a loaded machine) is harmless; none is a loss."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -68,6 +71,7 @@ class WatchdogConfig:
             "max_rate_rad_s",
             "overrun_periods",
             "hang_abort_s",
+            "lockstep_timeout_s",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

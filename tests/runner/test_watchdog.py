@@ -161,7 +161,7 @@ def test_overrun_counter_resets_on_a_punctual_tick():
 
 
 def test_a_stall_aborts_at_once():
-    (d,) = run([(est(), 0.001, 0.3)])
+    (d,) = run([(est(), 0.001, CFG.hang_abort_s + 0.1)])
     assert d.verdict is Verdict.ABORT and "stalled" in d.reason
 
 
@@ -178,7 +178,9 @@ def test_most_severe_verdict_wins():
 )
 def test_never_ok_when_anything_is_out_of_bounds(age, late, x):
     (d,) = run([(est(pos=(x, 0.0, 0.0)), age, late)])
-    bad = age > CFG.stale_hold_s or late > CFG.overrun_periods * PERIOD or not math.isfinite(x)
+    seen_age = 10.0 - (10.0 - age)  # the age as the watchdog computes it (float rounding)
+    bad = seen_age > CFG.stale_hold_s or late > CFG.overrun_periods * PERIOD
+    bad = bad or not math.isfinite(x)
     if bad:
         assert d.verdict is not Verdict.OK and d.reason
     else:

@@ -135,6 +135,7 @@ def body_wrench(
     a0: float,
     da: float,
     out: np.ndarray,
+    wash: np.ndarray,
 ) -> None:
     """Force (out[0:3]) and moment about the CG (out[3:6]) in body FRD: rotors, wings, ground.
 
@@ -149,7 +150,6 @@ def body_wrench(
     w0, w1, w2 = x[X_W], x[X_W + 1], x[X_W + 2]
     rho = p[P_RHO]
     # rotors: thrust along +x at the hub, reaction torque -spin c_T T about x; wash speed
-    wash = np.empty(4)
     for i in range(4):
         n = x[X_N + i]
         t = p[P_TREF] * n * n
@@ -199,7 +199,7 @@ def body_wrench(
         out[0] += fx
         out[2] += fz
         # centre of pressure: quarter chord attached, mid chord broadside, 3/4 chord reversed
-        x_cp = sx - 0.25 * chord * (1.0 - math.cos(alpha))
+        x_cp = sx - 0.25 * chord * (1.0 - ux / vel)  # cos(alpha) = ux / vel
         mx, my, mz = _cross(x_cp, sy, sz, fx, 0.0, fz)
         out[3] += mx
         out[4] += my
@@ -244,14 +244,17 @@ def ground_wrench(
 
 @njit(cache=True)
 def derivative(
-    p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, dx
+    p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, dx, work
 ) -> None:
-    """dx/dt of one vehicle for motor commands ``u_cmd`` (held over the step)."""
-    rot = np.empty((3, 3))
+    """dx/dt of one vehicle for motor commands ``u_cmd`` (held over the step).
+
+    ``work`` (>= 19 floats) is scratch space: no allocation in the inner loop."""
+    rot = work[0:9].reshape((3, 3))
+    wr = work[9:15]
+    wash = work[15:19]
     q = x[X_Q : X_Q + 4]
     quat_to_rot(q, rot)
-    wr = np.empty(6)
-    body_wrench(p, x, rot, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, wr)
+    body_wrench(p, x, rot, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, wr, wash)
     stand = int(p[P_STAND])
     if stand == STAND_FREE:
         ground_wrench(p, x, rot, feet, wr)
@@ -353,42 +356,67 @@ def _pendulum(p, x, rot, wr, inertia, m, g, dx) -> None:
 
 
 @njit(cache=True)
+def _rk4_one(
+    p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, dt, buf
+):
+    """One RK4 step in place; ``buf`` (6, NX + 19) holds k1..k4, the trial state and scratch."""
+    nx = x.shape[0]
+    k1 = buf[0]
+    k2 = buf[1]
+    k3 = buf[2]
+    k4 = buf[3]
+    xt = buf[4]
+    work = buf[5]
+    derivative(
+        p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, k1, work
+    )
+    for k in range(nx):
+        xt[k] = x[k] + 0.5 * dt * k1[k]
+    derivative(
+        p, xt, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, k2, work
+    )
+    for k in range(nx):
+        xt[k] = x[k] + 0.5 * dt * k2[k]
+    derivative(
+        p, xt, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, k3, work
+    )
+    for k in range(nx):
+        xt[k] = x[k] + dt * k3[k]
+    derivative(
+        p, xt, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, k4, work
+    )
+    for k in range(nx):
+        x[k] += dt / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
+    qn = math.sqrt(x[X_Q] ** 2 + x[X_Q + 1] ** 2 + x[X_Q + 2] ** 2 + x[X_Q + 3] ** 2)
+    for k in range(4):
+        x[X_Q + k] /= qn
+    if int(p[P_STAND]) == STAND_PENDULUM:
+        _pendulum_velocity(p, x, work[0:9].reshape((3, 3)))
+
+
+@njit(cache=True)
 def rk4_steps(
     p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, dt, n_steps
 ) -> None:
     """Advance one vehicle ``n_steps`` RK4 steps of ``dt`` in place (commands held)."""
-    nx = x.shape[0]
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    xt = np.empty(nx)
+    buf = np.empty((6, x.shape[0] + 19))
     for _ in range(n_steps):
-        derivative(
-            p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, k1
+        _rk4_one(
+            p,
+            x,
+            u_cmd,
+            rotor_pos,
+            spins,
+            strips,
+            strip_rotor,
+            cl_tab,
+            cd_tab,
+            a0,
+            da,
+            feet,
+            dt,
+            buf,
         )
-        for k in range(nx):
-            xt[k] = x[k] + 0.5 * dt * k1[k]
-        derivative(
-            p, xt, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, k2
-        )
-        for k in range(nx):
-            xt[k] = x[k] + 0.5 * dt * k2[k]
-        derivative(
-            p, xt, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, k3
-        )
-        for k in range(nx):
-            xt[k] = x[k] + dt * k3[k]
-        derivative(
-            p, xt, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, k4
-        )
-        for k in range(nx):
-            x[k] += dt / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
-        qn = math.sqrt(x[X_Q] ** 2 + x[X_Q + 1] ** 2 + x[X_Q + 2] ** 2 + x[X_Q + 3] ** 2)
-        for k in range(4):
-            x[X_Q + k] /= qn
-        if int(p[P_STAND]) == STAND_PENDULUM:
-            _pendulum_velocity(p, x)
 
 
 @njit(cache=True)
@@ -413,9 +441,23 @@ def rk4_steps_snap(
 ) -> None:
     """``rk4_steps`` that also copies the state into ``ring[(s // period) % len(ring)]`` after
     every global step s (counted from ``step0``) that is a multiple of ``period``."""
+    buf = np.empty((6, x.shape[0] + 19))
     for i in range(n_steps):
-        rk4_steps(
-            p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, dt, 1
+        _rk4_one(
+            p,
+            x,
+            u_cmd,
+            rotor_pos,
+            spins,
+            strips,
+            strip_rotor,
+            cl_tab,
+            cd_tab,
+            a0,
+            da,
+            feet,
+            dt,
+            buf,
         )
         s = step0 + i + 1
         if s % period == 0:
@@ -425,8 +467,7 @@ def rk4_steps_snap(
 
 
 @njit(cache=True)
-def _pendulum_velocity(p, x) -> None:
-    rot = np.empty((3, 3))
+def _pendulum_velocity(p, x, rot) -> None:
     quat_to_rot(x[X_Q : X_Q + 4], rot)
     px, py, pz = p[P_PIVOT], p[P_PIVOT + 1], p[P_PIVOT + 2]
     c0, c1, c2 = _cross(x[X_W], x[X_W + 1], x[X_W + 2], -px, -py, -pz)
@@ -487,6 +528,30 @@ def _interp(xv: float, xs: np.ndarray, ys: np.ndarray) -> float:
             hi = mid
     f = (xv - xs[lo]) / (xs[hi] - xs[lo])
     return ys[lo] + f * (ys[hi] - ys[lo])
+
+
+@njit(cache=True)
+def estimate_row(x, noise, scales, out) -> None:
+    """PX4-like estimate from a snapshot: out = pos (3), vel (3), q (4), rates (3) with noise
+    (``scales`` = pos, vel, att, rate sigmas; ``noise`` 12 standard normals)."""
+    for i in range(3):
+        out[i] = x[X_POS + i] + scales[0] * noise[i]
+        out[3 + i] = x[X_VEL + i] + scales[1] * noise[3 + i]
+        out[10 + i] = x[X_W + i] + scales[3] * noise[9 + i]
+    # attitude noise: a small random rotation on the body side, q * (1, e / 2)
+    e0 = 0.5 * scales[2] * noise[6]
+    e1 = 0.5 * scales[2] * noise[7]
+    e2 = 0.5 * scales[2] * noise[8]
+    qw, qx, qy, qz = x[X_Q], x[X_Q + 1], x[X_Q + 2], x[X_Q + 3]
+    a = qw - qx * e0 - qy * e1 - qz * e2
+    b = qx + qw * e0 + qy * e2 - qz * e1
+    c = qy + qw * e1 - qx * e2 + qz * e0
+    d = qz + qw * e2 + qx * e1 - qy * e0
+    n = math.sqrt(a * a + b * b + c * c + d * d)
+    out[6] = a / n
+    out[7] = b / n
+    out[8] = c / n
+    out[9] = d / n
 
 
 @njit(cache=True)

@@ -157,6 +157,10 @@ class Simulator:
         self._commands = np.zeros(4)
         self._last_mix = self.mixer.mix(ActuatorInputs.zero())
         self._noise = _NoiseStream(self.seed)
+        e = self.estimator
+        self._noise_scales = np.array(
+            [e.pos_noise_m, e.vel_noise_m_s, e.att_noise_rad, e.rate_noise_rad_s]
+        )
         self._est_period_steps = max(1, round(self.physics_hz / self.estimator.rate_hz))
         self._delay_steps = round(self.estimator.delay_s * self.physics_hz)
         ring_len = self._delay_steps // self._est_period_steps + 4
@@ -174,7 +178,12 @@ class Simulator:
         whole physics steps). Non-finite inputs stop the motors (PX4 refuses them)."""
         if duration_s < 0 or not math.isfinite(duration_s):
             raise ValueError(f"duration_s must be finite and >= 0, got {duration_s}")
-        if not inputs.is_finite():
+        if not (
+            math.isfinite(inputs.u1)
+            and math.isfinite(inputs.u2)
+            and math.isfinite(inputs.u3)
+            and math.isfinite(inputs.u4)
+        ):
             inputs = ActuatorInputs.zero()
         self._last_mix = self.mixer.mix(inputs)
         self._commands = np.ascontiguousarray(self._last_mix.commands, dtype=float)
@@ -231,26 +240,14 @@ class Simulator:
         index = max((self._steps - self._delay_steps) // period, 0)
         t_valid = index * period * self.dt_s
         x = self._ring[index % self._ring.shape[0]]
-        cfg = self.estimator
-        n = self._noise.row(index)
-        # attitude noise: a small random rotation on the body side, q * (1, e / 2)
-        e0, e1, e2 = 0.5 * cfg.att_noise_rad * n[6:9]
-        qw, qx, qy, qz = x[k.X_Q : k.X_Q + 4]
-        q = np.array(
-            [
-                qw - qx * e0 - qy * e1 - qz * e2,
-                qx + qw * e0 + qy * e2 - qz * e1,
-                qy + qw * e1 - qx * e2 + qz * e0,
-                qz + qw * e2 + qx * e1 - qy * e0,
-            ]
-        )
-        q /= math.sqrt(q @ q)
+        out = np.empty(13)
+        k.estimate_row(x, self._noise.row(index), self._noise_scales, out)  # type: ignore[call-arg]
         return StateEstimate(
             t_s=t_valid,
-            pos_ned_m=x[k.X_POS : k.X_POS + 3] + cfg.pos_noise_m * n[0:3],
-            vel_ned_m_s=x[k.X_VEL : k.X_VEL + 3] + cfg.vel_noise_m_s * n[3:6],
-            q_wxyz=q,
-            omega_frd_rad_s=x[k.X_W : k.X_W + 3] + cfg.rate_noise_rad_s * n[9:12],
+            pos_ned_m=out[0:3],
+            vel_ned_m_s=out[3:6],
+            q_wxyz=out[6:10],
+            omega_frd_rad_s=out[10:13],
         )
 
     def motor_outputs(self) -> Array:

@@ -4,8 +4,9 @@
 the controller ticks at ``controller_rate_hz`` on simulated time, sees ``Simulator.estimate()``
 and its U1..U4 go through the Pixhawk mixer into the 1 kHz physics.
 
-Controller selection is in :func:`resolve_controller` (the one place): ``"baseline"`` is the plain
-cascaded controller of :mod:`flight.sim.baseline`; any other name goes to CONTROL's
+Controller selection is in :func:`resolve_controller` (the one place): ``"cascaded"`` is the plain
+cascaded controller of :mod:`flight.sim.baseline`; any other name ("mrac", "baseline" = the thesis's
+LQR baseline of eq. 3.50 without adaptation, ...) goes to CONTROL's
 ``flight.control.build_controller(name=...)``. ``controller=None`` means :data:`DEFAULT_CONTROLLER`.
 
 Metrics (positions NED metres relative to the start point):
@@ -48,7 +49,9 @@ from flight.types import ActuatorInputs, FlightController, Trajectory
 
 Array = NDArray[np.float64]
 
-DEFAULT_CONTROLLER = "baseline"
+SIM_CONTROLLER = "cascaded"
+"""Name of the simulator's own plain controller (:mod:`flight.sim.baseline`)."""
+DEFAULT_CONTROLLER = SIM_CONTROLLER
 """Controller used when none is named (CONTROL switches this to "mrac" when it is the default)."""
 
 DIVERGED_POS_M = 100.0
@@ -157,7 +160,7 @@ def resolve_controller(
 ) -> FlightController:
     """The one place that maps a controller name to a FlightController."""
     name = name or DEFAULT_CONTROLLER
-    if name == "baseline":
+    if name == SIM_CONTROLLER:
         from flight.sim.baseline import build_baseline
 
         return build_baseline(rate_hz=rate_hz, params=params)
@@ -166,7 +169,7 @@ def resolve_controller(
     if factory is None:
         raise ConfigError(
             f"controller {name!r}: flight.control.build_controller is not available; "
-            "use --controller baseline"
+            f"use --controller {SIM_CONTROLLER}"
         )
     return factory(name=name, rate_hz=rate_hz, **options)  # type: ignore[no-any-return]
 

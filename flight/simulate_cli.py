@@ -13,11 +13,18 @@ from pathlib import Path
 import numpy as np
 
 from flight.errors import ConfigError
-from flight.simulate import DEFAULT_CONTROLLER, SimResult, SimStatus, run_simulation
+from flight.simulate import (
+    DEFAULT_CONTROLLER,
+    SIM_CONTROLLER,
+    SimResult,
+    SimStatus,
+    run_simulation,
+)
 
 EPILOG = """\
 examples:
-  qrbp simulate                                   # thesis hover (Fig. 5.1), baseline controller
+  qrbp simulate                                   # thesis hover (Fig. 5.1), default controller
+  qrbp simulate --controller mrac                 # the thesis's MRAC (flight.control)
   qrbp simulate --profile forward --out fwd.csv   # forward step (Fig. 5.3), time history as CSV
   qrbp simulate --profile hover --json            # one JSON object: rms_m, status, ...
   qrbp simulate --mass-scale 1.14 --seed 3        # 14 % heavier than the controller believes
@@ -40,7 +47,10 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--controller",
         default=DEFAULT_CONTROLLER,
-        help=f"controller name: baseline, or one of flight.control (default: {DEFAULT_CONTROLLER})",
+        help=(
+            f"{SIM_CONTROLLER} (the simulator's plain controller) or a flight.control name: "
+            f"mrac, baseline (LQR, no adaptation) (default: {DEFAULT_CONTROLLER})"
+        ),
     )
     parser.add_argument("--mass-scale", type=float, default=1.0, help="true mass / nominal")
     parser.add_argument("--inertia-scale", type=float, default=1.0, help="true inertia / nominal")

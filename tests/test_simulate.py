@@ -26,8 +26,8 @@ KEYS = {
 }
 
 
-def test_baseline_flies_the_hover_profile() -> None:
-    r = run_simulation("hover", controller="baseline", seed=1)
+def test_cascaded_flies_the_hover_profile() -> None:
+    r = run_simulation("hover", controller="cascaded", seed=1)
     assert r.status is SimStatus.COMPLETED, r.reason
     s = r.summary()
     assert s["sim_s"] == pytest.approx(14.0)
@@ -40,8 +40,8 @@ def test_baseline_flies_the_hover_profile() -> None:
 
 
 @pytest.mark.slow
-def test_baseline_flies_the_forward_profile() -> None:
-    r = run_simulation("forward", controller="baseline")
+def test_cascaded_flies_the_forward_profile() -> None:
+    r = run_simulation("forward", controller="cascaded")
     assert r.status is SimStatus.COMPLETED, r.reason
     assert r.pos_ned_m[-1, 0] == pytest.approx(6.0, abs=0.3)
     assert 10.0 < r.summary()["max_abs_pitch_deg"] < 60.0  # it tilts to go forward
@@ -122,3 +122,11 @@ def test_cli_refuses_bad_input_in_one_line() -> None:
     assert p.stderr.strip().count("\n") == 0 and "x.txt" in p.stderr and "Traceback" not in p.stderr
     p = _qrbp("--profile", "loop-the-loop")
     assert p.returncode == 2 and "loop-the-loop" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.slow
+def test_controls_mrac_flies_hover_through_the_one_selection_point() -> None:
+    r = run_simulation("hover", controller="mrac")
+    assert r.controller == "mrac"
+    assert r.status is SimStatus.COMPLETED, r.reason
+    assert r.summary()["rms_m"]["z"] < 0.1

@@ -1,4 +1,6 @@
-"""Plain baseline flight controller for the simulator (until CONTROL's MRAC is the default).
+"""The simulator's plain controller, ``"cascaded"`` (until CONTROL's MRAC is the default).
+
+Not the thesis's LQR baseline of eq. 3.50: that one is CONTROL's ``build_controller("baseline")``.
 
 Quadcopter-mode cascaded controller in the Pixhawk frame P (nose up, P level in hover):
 
@@ -139,5 +141,5 @@ class BaselineController:
 def build_baseline(
     rate_hz: float = 100.0, params: VehicleParams | None = None, **_: object
 ) -> BaselineController:
-    """Factory used by ``qrbp simulate --controller baseline`` and ``qrbp fly``."""
+    """Factory used by ``qrbp simulate --controller cascaded`` and as ``qrbp fly``'s fallback."""
     return BaselineController(params=params, rate_hz=rate_hz)

@@ -52,25 +52,29 @@ def euler_to_quat(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
     return euler_zyx_to_quat(roll, pitch, yaw)
 
 
+_Q_P_FROM_J = rotation_to_quat(C_P_FROM_J.T)
+"""q_P = q_J * _Q_P_FROM_J, the quaternion form of R_P = R_J C_P_FROM_J^T."""
+
+
 def to_p_frame(est: StateEstimate) -> StateEstimate:
     """The estimate with attitude and rates of the Pixhawk frame P (level in hover).
 
     U2..U4 are moments in P and PX4's multicopter loops run in P, so the simulated autopilot's own
     controllers work on this view; telemetry keeps frame J as ``flight.types`` defines it.
     """
-    r_p = quat_to_rotation(est.q_wxyz) @ C_P_FROM_J.T
+    w = est.omega_frd_rad_s
     return StateEstimate(
         est.t_s,
         est.pos_ned_m,
         est.vel_ned_m_s,
-        rotation_to_quat(r_p),
-        C_P_FROM_J @ np.asarray(est.omega_frd_rad_s, dtype=float),
+        quat_j_to_p(est.q_wxyz),
+        np.array([w[2], w[1], -w[0]], dtype=float),  # C_P_FROM_J @ omega, spelled out (hot path)
     )
 
 
 def quat_j_to_p(q_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
     """Attitude of frame P from the body (J) attitude."""
-    return rotation_to_quat(quat_to_rotation(q_wxyz) @ C_P_FROM_J.T)
+    return quat_multiply(np.asarray(q_wxyz, dtype=float), _Q_P_FROM_J)
 
 
 def quat_p_to_j(q_p_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:

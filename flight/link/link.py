@@ -17,7 +17,7 @@ from typing import Any, TypeAlias
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from flight.errors import ConfigError, LinkError
+from flight.errors import ConfigError
 from flight.link import dialect
 from flight.link.transport import Transport, open_transport
 from flight.link.urls import LinkUrl, parse_url
@@ -92,8 +92,11 @@ class Link:
         signing_key: bytes | None = None,
         allow_unsigned: Callable[[int], bool] | None = None,
         link_id: int = 0,
+        on_close: Callable[[], None] | None = None,
     ) -> None:
         self.transport = transport
+        self.server: Any = None  # the SimVehicleServer behind a sim: link
+        self._on_close = on_close
         self.description = transport.description
         self._signing_key = signing_key
         self._allow_unsigned = allow_unsigned
@@ -178,6 +181,8 @@ class Link:
         if not self._closed:
             self._closed = True
             self.transport.close()
+            if self._on_close is not None:
+                self._on_close()
 
     def __enter__(self) -> Link:
         return self
@@ -194,12 +199,14 @@ def open_link(
     signing_key: bytes | None = None,
     allow_unsigned: Callable[[int], bool] | None = None,
 ) -> Link:
-    """Open a :class:`Link` from a URL (see :mod:`flight.link.urls`; ``sim:`` is not a link)."""
+    """Open a :class:`Link` from a URL (see :mod:`flight.link.urls`).
+
+    ``sim:`` starts an in-process simulated vehicle on a free loopback port (``link.server``),
+    stopped when the link closes.
+    """
     parsed = parse_url(url) if isinstance(url, str) else url
     if parsed.scheme == "sim":
-        raise LinkError(
-            "sim: is a simulated vehicle, not a transport; use open_vehicle('sim:') instead"
-        )
+        return _open_sim_link(parsed, source_system, source_component, signing_key)
     transport = open_transport(parsed)
     return Link(
         transport,
@@ -208,3 +215,27 @@ def open_link(
         signing_key=signing_key,
         allow_unsigned=allow_unsigned,
     )
+
+
+def _open_sim_link(
+    url: LinkUrl, source_system: int, source_component: int, signing_key: bytes | None
+) -> Link:
+    """``sim:``: start a simulated vehicle on a free loopback port and link to it over UDP."""
+    from flight.link.sim_url import sim_options, start_sim_server
+    from flight.link.transport import UdpOut
+
+    opts = sim_options(url)
+    server = start_sim_server(opts)
+    try:
+        link = Link(
+            UdpOut("127.0.0.1", server.ports[0]),
+            source_system=source_system,
+            source_component=source_component,
+            signing_key=signing_key if signing_key is not None else opts.signing_key,
+            on_close=server.stop,
+        )
+    except BaseException:
+        server.stop()
+        raise
+    link.server = server
+    return link

@@ -151,7 +151,8 @@ class MavsdkVehicle:
         self._run(self._connect(timeout_s), timeout_s + 2.0, "connect")
         left = max(deadline - time.monotonic(), 1.0)
         telemetry = self._plugin("telemetry")
-        with contextlib.suppress(CommandDenied):  # else the vehicle keeps its own rate
+        # refused or unanswered (a signed vehicle): it keeps its own rate, telemetry still flows
+        with contextlib.suppress(LinkError):
             self._run(
                 telemetry.set_rate_odometry(self._telemetry_hz), min(left, 3.0), "odometry rate"
             )

@@ -9,6 +9,7 @@ the vehicle's timestamp and ``received_monotonic_s`` our receive time.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import queue
 import threading
@@ -122,11 +123,12 @@ class PymavlinkVehicle:
             time.sleep(0.02)
         left = max(deadline - time.monotonic(), 1.0)
         interval_us = 1e6 / self._telemetry_hz
-        self._command(
-            mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL,
-            [mavlink2.MAVLINK_MSG_ID_ODOMETRY, interval_us],
-            min(left, 3.0),
-        )
+        with contextlib.suppress(LinkError):  # refused: the vehicle keeps its own rate
+            self._command(
+                mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL,
+                [mavlink2.MAVLINK_MSG_ID_ODOMETRY, interval_us],
+                min(left, 3.0),
+            )
         self._fetch_home(min(left, 2.0))
         self._connected = True
 

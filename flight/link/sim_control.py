@@ -87,15 +87,26 @@ def attitude_control(
     )
 
 
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """3-vector cross product (``np.cross`` costs ~0.5 ms per call here: it dominated a step)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _norm(v: NDArray[np.float64]) -> float:
+    return math.sqrt(float(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]))
+
+
 def thrust_to_attitude(thrust_ned: NDArray[np.float64], yaw_rad: float) -> NDArray[np.float64]:
     """Attitude whose body -z axis points along ``thrust_ned`` with heading ``yaw_rad``."""
-    z_b = -thrust_ned / max(float(np.linalg.norm(thrust_ned)), 1e-9)
+    z_b = -thrust_ned / max(_norm(thrust_ned), 1e-9)
     x_c = np.array([math.cos(yaw_rad), math.sin(yaw_rad), 0.0])
-    y_b = np.cross(z_b, x_c)
-    if float(np.linalg.norm(y_b)) < 1e-6:  # thrust horizontal along the heading: pick any y
+    y_b = _cross(z_b, x_c)
+    if _norm(y_b) < 1e-6:  # thrust horizontal along the heading: pick any y
         y_b = np.array([-math.sin(yaw_rad), math.cos(yaw_rad), 0.0])
-    y_b = y_b / np.linalg.norm(y_b)
-    x_b = np.cross(y_b, z_b)
+    y_b = y_b / _norm(y_b)
+    x_b = _cross(y_b, z_b)
     return rotation_to_quat(np.column_stack([x_b, y_b, z_b]))
 
 
@@ -125,6 +136,6 @@ def position_control(
     z_int = state.z_integral + (gains.z_i * -pos_err[2] * dt_s if near else 0.0)
     z_int = min(max(z_int, -gains.z_i_max), gains.z_i_max)
     # below the target -> positive integral -> more thrust; U1 scales the hover thrust by |f| / g (linear thrust model, as PX4's MPC_THR_HOVER)
-    u1 = (hover_u1 + z_int) * float(np.linalg.norm(thrust_ned)) / GRAVITY_M_S2
+    u1 = (hover_u1 + z_int) * _norm(thrust_ned) / GRAVITY_M_S2
     q_target = thrust_to_attitude(thrust_ned, target.yaw_rad)
     return attitude_control(est, q_target, u1, gains), PositionLoopState(z_int)

@@ -271,6 +271,9 @@ class SimVehicleServer:
                                  name=f"sim-rx {link.description}")  # fmt: skip
             self._threads.append(t)
         self._threads.append(threading.Thread(target=self._run, daemon=True, name="sim-vehicle"))
+        self._threads.append(
+            threading.Thread(target=self._heartbeats, daemon=True, name="sim-heartbeat")
+        )
         for t in self._threads:
             t.start()
         return self
@@ -343,6 +346,13 @@ class SimVehicleServer:
                 except queue.Full:
                     self.overruns += 1
 
+    def _heartbeats(self) -> None:
+        """1 Hz heartbeat on its own thread, as PX4: the vehicle stays visible while the model
+        is busy (the numba kernels compile on first use, which can take seconds)."""
+        while not self._stop.wait(max(self._heartbeat_next_s - time.monotonic(), 0.0)):
+            if time.monotonic() >= self._heartbeat_next_s:
+                self._send_heartbeat()
+
     def _run(self) -> None:
         while not self._stop.is_set():
             try:
@@ -411,8 +421,6 @@ class SimVehicleServer:
         est = self._current_est()
         self.autopilot.check_timers(est, self._sim_t())
         self._flush_events()
-        if now >= self._heartbeat_next_s:
-            self._send_heartbeat()
         self._send_streams(self._status_streams, now)
         if now >= self._mission_current_next_s:
             self._mission_current_next_s = now + 1.0
@@ -474,7 +482,7 @@ class SimVehicleServer:
 
     def _send_heartbeat(self) -> None:
         self._heartbeat_next_s = time.monotonic() + HEARTBEAT_PERIOD_S
-        self._broadcast([self._heartbeat()])
+        self._broadcast([self._heartbeat()])  # Link.send is thread-safe
 
     def _flush_events(self) -> None:
         ev = self.autopilot.events

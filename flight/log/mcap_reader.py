@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import struct
 import zlib
 from collections import defaultdict
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,7 +33,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.csv as pacsv
 import pyarrow.json as pajson
 import zstandard
 from mcap.exceptions import McapError
@@ -53,6 +54,7 @@ from flight.log.recorder import MCAP_PROFILE
 from flight.log.table import LazyTopics, LogTable, Recovery, euler_frame, first_present
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+_WORKERS = min(4, os.cpu_count() or 1)
 _OP_MESSAGE = 0x05
 _MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log_time, publish_time
 
@@ -64,10 +66,14 @@ class _ChannelData:
     topic: str
     encoding: str
     schema: Schema | None
-    pieces: list[bytes] = field(default_factory=list)
-    sizes: list[np.ndarray] = field(default_factory=list)
+    chunks: list[tuple[bytes, np.ndarray]] = field(default_factory=list)  # records, offsets
     times: list[np.ndarray] = field(default_factory=list)
     count: int = 0
+
+    def blob(self) -> tuple[bytes, np.ndarray]:
+        """All payloads, newline after each, and their sizes (for the general JSON path)."""
+        parts = [_extract(records, offsets) for records, offsets in self.chunks]
+        return b"".join(p[0] for p in parts), np.concatenate([p[1] for p in parts])
 
 
 # -- chunk handling ------------------------------------------------------------------------------
@@ -146,11 +152,16 @@ class _Collector:
         data = self.channels.get(channel_id)
         if data is None:
             raise ValueError(f"message on unknown channel id {channel_id}")
-        blob, sizes = _extract(records, offsets)
-        data.pieces.append(blob)
-        data.sizes.append(sizes)
+        arr = np.frombuffer(records, dtype=np.uint8)
+        if offsets.size and (
+            offsets.min() < 0
+            or offsets.max() + 31 > arr.size
+            or np.any(arr[offsets] != _OP_MESSAGE)
+        ):
+            raise ValueError(f"message index of channel {channel_id} does not match its chunk")
+        data.chunks.append((records, offsets))
         data.times.append(np.asarray(times, dtype=np.uint64))
-        data.count += sizes.size
+        data.count += offsets.size
 
 
 def _read_indexed(path: Path, buf: memoryview, collector: _Collector) -> dict[str, Any]:
@@ -162,10 +173,16 @@ def _read_indexed(path: Path, buf: memoryview, collector: _Collector) -> dict[st
         collector.add_schema(schema)
     for channel in summary.channels.values():
         collector.add_channel(channel)
-    for index in summary.chunk_indexes:
+
+    def unpack(index: Any) -> bytes:
         where = f"{path}: chunk at byte {index.chunk_start_offset}"
         compression, size, crc, data = _parse_chunk_at(buf, index.chunk_start_offset)
-        records = _checked_records(compression, size, crc, data, where)
+        return _checked_records(compression, size, crc, data, where)
+
+    # zstd and crc32 release the GIL: chunks decompress in parallel
+    with ThreadPoolExecutor(max_workers=_WORKERS) as pool:
+        unpacked = list(pool.map(unpack, summary.chunk_indexes))
+    for index, records in zip(summary.chunk_indexes, unpacked):
         for channel_id, mi_offset in index.message_index_offsets.items():
             (n_bytes,) = struct.unpack_from("<I", buf, mi_offset + 1 + 8 + 2)
             pairs = np.frombuffer(buf, dtype="<u8", count=n_bytes // 8, offset=mi_offset + 15)
@@ -320,54 +337,77 @@ def _table_to_frame(table: pa.Table, index: pd.Index) -> pd.DataFrame:
     return frame.drop(columns=["t_s"], errors="ignore")
 
 
-def _numeric_columns(data: _ChannelData, first_line: bytes) -> list[str] | None:
-    """Column names if every field of the channel is a number or list of numbers, else None."""
+def _numeric_columns(data: _ChannelData, first: bytes) -> tuple[list[str], list[str]] | None:
+    """(column names, boolean columns) if every field is a number, bool or list of numbers."""
     if data.schema is None or data.schema.encoding != "jsonschema":
         return None
     try:
         props = json.loads(data.schema.data)["properties"]
-        first = json.loads(first_line)
+        record = json.loads(first)
     except (ValueError, KeyError, TypeError):
         return None
-    if list(first) != list(props):
+    if list(record) != list(props):
         return None
-    names = []
-    for key, value in first.items():
+    names, bools = [], []
+    for key, value in record.items():
         arrow = _arrow_type(props[key])
-        if arrow == pa.float64() and not isinstance(value, list):
+        if arrow in (pa.float64(), pa.int64()) and not isinstance(value, list):
             names.append(key)
+        elif arrow == pa.bool_() and isinstance(value, bool):
+            names.append(key)
+            bools.append(key)
         elif arrow == pa.list_(pa.float64()) and isinstance(value, list):
             names.extend(f"{key}[{i}]" for i in range(len(value)))
         else:
             return None
-    return names
+    return names, bools
 
 
-def _numeric_frame(blob: bytes, names: list[str], index: pd.Index) -> pd.DataFrame | None:
-    """Fast path for qrbp's numeric channels (fixed key order, guaranteed by the recorder).
+def _compiled_frame(data: _ChannelData, index: pd.Index) -> pd.DataFrame | None:
+    """qrbp's numeric channels through the compiled parser (flight.log.json_numbers).
 
-    Keys are the odd pieces between double quotes (no string values in these channels); once
-    removed together with the JSON punctuation, each message is one CSV row of numbers, which
-    pyarrow's CSV reader parses exactly (strtod) and in parallel.
+    None (then the general path runs) if a message does not have the first message's layout.
     """
-    text = b"".join(blob.split(b'"')[0::2]).translate(None, b"{}[]:")
-    try:
-        table = pacsv.read_csv(
-            io.BytesIO(text),
-            read_options=pacsv.ReadOptions(
-                column_names=[f"c{i}" for i in range(len(names))], block_size=8 << 20
-            ),
-            convert_options=pacsv.ConvertOptions(
-                column_types={f"c{i}": pa.float64() for i in range(len(names))},
-                null_values=["null"],
-            ),
+    from flight.log.json_numbers import parse_messages
+
+    records0, offsets0 = data.chunks[0]
+    first = _extract(records0, offsets0[:1])[0].rstrip(b"\n")
+    found = _numeric_columns(data, first)
+    if found is None:
+        return None
+    names, bools = found
+    out = np.empty((data.count, len(names)))
+    # the layout of the first message; then every chunk is checked against it
+    _bad, _n, layout = parse_messages(
+        np.frombuffer(records0, dtype=np.uint8),
+        offsets0[:1],
+        len(names),
+        out,
+        0,
+        np.zeros((4, 4), dtype=np.int64),
+        np.uint64(0),
+    )
+    layout = np.uint64(layout)  # numba hands a uint64 back as a Python int
+    rows = np.concatenate(([0], np.cumsum([o.size for _r, o in data.chunks])))
+
+    def parse(k: int) -> bool:  # the kernel releases the GIL (nogil): chunks in parallel
+        records, offsets = data.chunks[k]
+        arr = np.frombuffer(records, dtype=np.uint8)
+        fixups = np.zeros((4096, 4), dtype=np.int64)
+        bad, nfix, _layout = parse_messages(
+            arr, offsets, len(names), out, int(rows[k]), fixups, layout
         )
-    except pa.ArrowInvalid:
-        return None
-    if table.num_rows != len(index):
-        return None
-    cols = {n: table.column(i).to_numpy() for i, n in enumerate(names)}
-    return pd.DataFrame(cols, index=index).drop(columns=["t_s"], errors="ignore")
+        for r, c, a, b in fixups[:nfix]:  # numbers outside the exact fast paths
+            out[r, c] = float(arr[a:b].tobytes())
+        return bool(bad == -1)
+
+    with ThreadPoolExecutor(max_workers=_WORKERS) as pool:
+        if not all(pool.map(parse, range(len(data.chunks)))):
+            return None
+    frame = pd.DataFrame(out, index=index, columns=names)
+    for name in bools:
+        frame[name] = frame[name].astype(bool)
+    return frame.drop(columns=["t_s"], errors="ignore")
 
 
 def _channel_frame(data: _ChannelData, t0_ns: int, fast: bool) -> pd.DataFrame:
@@ -375,32 +415,29 @@ def _channel_frame(data: _ChannelData, t0_ns: int, fast: bool) -> pd.DataFrame:
     index = pd.Index((times.astype(np.int64) - t0_ns) / 1e9, name="t_s")
     if data.count == 0:
         return pd.DataFrame(index=index)
-    blob = b"".join(data.pieces)
+    frame = _compiled_frame(data, index) if fast and data.encoding == "json" else None
+    if frame is None:
+        frame = _general_frame(data, index)
+    if not frame.index.is_monotonic_increasing:
+        frame = frame.sort_index(kind="stable")
+    return frame
+
+
+def _general_frame(data: _ChannelData, index: pd.Index) -> pd.DataFrame:
+    blob, sizes = data.blob()
     if data.encoding != "json":
         # decision: foreign binary encodings (protobuf, ros2, ...) are listed with their message
         # times and sizes only; decoding them is left to Foxglove.
-        return pd.DataFrame({"payload_bytes": np.concatenate(data.sizes)}, index=index)
-    if fast:
-        names = _numeric_columns(data, blob[: blob.index(b"\n")])
-        if names is not None:
-            frame = _numeric_frame(blob, names, index)
-            if frame is not None:
-                return (
-                    frame.sort_index(kind="stable") if not index.is_monotonic_increasing else frame
-                )
+        return pd.DataFrame({"payload_bytes": sizes}, index=index)
     explicit = _explicit_schema(data)
-    longest = max(len(p) for p in data.pieces)
-    read_opts = pajson.ReadOptions(block_size=max(4 << 20, 2 * longest))
+    read_opts = pajson.ReadOptions(block_size=max(4 << 20, 2 * int(sizes.max()) + 2))
     parse_opts = pajson.ParseOptions(explicit_schema=explicit, unexpected_field_behavior="infer")
     try:
         table = pajson.read_json(io.BytesIO(blob), read_options=read_opts, parse_options=parse_opts)
     except pa.ArrowInvalid:
         rows = [json.loads(line) for line in blob.splitlines() if line]
         table = pa.Table.from_pylist(rows)
-    frame = _table_to_frame(table, index)
-    if not frame.index.is_monotonic_increasing:
-        frame = frame.sort_index(kind="stable")
-    return frame
+    return _table_to_frame(table, index)
 
 
 def _loader(data: _ChannelData, t0_ns: int, fast: bool) -> Callable[[], pd.DataFrame]:

@@ -59,6 +59,7 @@ def test_info_mcap_text_and_json(small_mcap: Path) -> None:
     assert text.returncode == 0 and "/bench/step" in text.stdout
 
 
+@pytest.mark.slow
 def test_plot_presets(shared_dir: Path, small_mcap: Path, tmp_path: Path) -> None:
     cases = [
         (shared_dir / HOVER, "flight", "hover.png"),
@@ -78,6 +79,7 @@ def test_plot_presets(shared_dir: Path, small_mcap: Path, tmp_path: Path) -> Non
         )
 
 
+@pytest.mark.slow
 def test_export_csv_and_parquet(small_mcap: Path, tmp_path: Path) -> None:
     import pandas as pd
 
@@ -89,6 +91,7 @@ def test_export_csv_and_parquet(small_mcap: Path, tmp_path: Path) -> None:
     assert len(pd.read_parquet(tmp_path / "pq" / "state.parquet")) == 400
 
 
+@pytest.mark.slow
 def test_compare_json_and_overlay(shared_dir: Path, tmp_path: Path) -> None:
     a = shared_dir / HOVER
     b = shared_dir / "data/acsl_flight_logs/2024_07_25/flight_run_21_08_05"
@@ -127,6 +130,7 @@ def _bad_files(tmp: Path, shared: Path, good_mcap: Path) -> dict[str, Path]:
     return files
 
 
+@pytest.mark.slow
 def test_bad_files_give_one_line_error(shared_dir: Path, small_mcap: Path, tmp_path: Path) -> None:
     for kind, path in _bad_files(tmp_path, shared_dir, small_mcap).items():
         proc = qrbp("info", path, "--json")

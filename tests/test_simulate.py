@@ -130,3 +130,25 @@ def test_controls_mrac_flies_hover_through_the_one_selection_point() -> None:
     assert r.controller == "mrac"
     assert r.status is SimStatus.COMPLETED, r.reason
     assert r.summary()["rms_m"]["z"] < 0.1
+
+
+def test_time_history_as_mcap_read_back_by_the_mcap_library(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    from flight.simulate_cli import write_mcap
+
+    r = run_simulation("hover", seed=2)
+    path = tmp_path / "run.mcap"
+    write_mcap(r, path)
+    counts: dict[str, int] = {}
+    last = None
+    with path.open("rb") as fh:
+        reader = make_reader(fh)
+        for _schema, channel, message in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == "/truth":
+                last = json.loads(message.data)
+    n = len(r.t_s)
+    assert counts["/truth"] == n and counts["/command"] == n and counts["/pose"] == n
+    assert last is not None
+    np.testing.assert_allclose(last["pos_ned_m"], r.pos_ned_m[-1], atol=1e-9)

@@ -26,6 +26,7 @@ from flight.control.mode_switch import QUAD
 from flight.model.frames import C_P_FROM_J, euler_zyx_to_rotation
 
 Mat = NDArray[np.float64]
+BIPLANE_PSI_MAX_RAD = 0.35
 
 
 def heading_rotation(heading_rad: float) -> Mat:
@@ -65,4 +66,8 @@ def thrust_angles(mode: int, f_fwd: float, f_right: float, f_up: float) -> tuple
     parametrization of ``mode`` (inverse of :func:`commanded_rotation`'s thrust direction)."""
     if mode == QUAD:
         return math.atan2(f_up, f_fwd), math.atan2(f_right, math.hypot(f_fwd, f_up))
-    return math.atan2(f_up, math.hypot(f_fwd, f_right)), math.atan2(f_right, f_fwd)
+    # biplane: the heading offset is bounded (a lateral force cannot be had by yawing a small
+    # forward thrust through 90 deg; the y loop's integral of error then waits for the wings)
+    psi = math.atan2(f_right, max(f_fwd, 1e-9))
+    psi = max(-BIPLANE_PSI_MAX_RAD, min(BIPLANE_PSI_MAX_RAD, psi))
+    return math.atan2(f_up, math.hypot(f_fwd, f_right)), psi

@@ -345,6 +345,10 @@ def step(
             la.epsilon_y_n,
             g.longitudinal.epsilon_z_n,
         )
+        if mode != QUAD:
+            # biplane: the thrust can only point forward; slowing down is less thrust, never
+            # turning the nose around (atan2(0, -F) = pi would flip the vehicle)
+            f_fwd = max(f_fwd, 0.0)
         theta_cmd, psi_cmd = thrust_angles(mode, f_fwd, f_right, f_upc)
         phi_cmd = 0.0
     phi_rate_cmd = (phi_cmd - state.phi_cmd_rad) / dt_s
@@ -398,7 +402,7 @@ def step(
 
     # 6. split, mixers, maps (eq. 3.57-3.58, 3.89-3.90, 4.1-4.6)
     t_upper, t_lower, moment_priority = lon.thrust_split(
-        thrust, moment_y, params.geometry.l_m, -e_theta, g.longitudinal.theta_max_rad
+        thrust, moment_y, params.geometry.l_m, -e_theta, g.longitudinal.split_theta_max_rad
     )
     wrench_j = np.array([t_upper, t_lower, moments_xz[0], moments_xz[1]])
     rotors = rotor_thrusts(params.geometry, wrench_j)

@@ -36,6 +36,9 @@ class LongitudinalGains:
     epsilon_x_n: float
     epsilon_z_n: float
     theta_max_rad: float
+    """theta_max of eq. 3.56 (thrust magnitude)."""
+    split_theta_max_rad: float
+    """theta_max of eq. 3.57-3.58 (beyond it only the pitch moment is produced)."""
     k_x: Mat
     """(3, 9): rows theta, x, z; columns [e_I(theta, x, z), theta, q, x, z, xdot, zdot]."""
     gamma_lqr: Mat
@@ -96,6 +99,7 @@ class ModelEstimate:
     """The controller's own (uncertain) aerodynamic model: hats of eq. 3.43-3.44, 3.48, 3.68."""
 
     cl_alpha_per_rad: float
+    cl_stall_rad: float
     cd0: float
     cd90: float
     cm0: float
@@ -241,6 +245,7 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
     lo = root.table("longitudinal")
     lo.check_known(
         {
+            "split_theta_max_rad",
             "epsilon_x_n",
             "epsilon_z_n",
             "theta_max_rad",
@@ -254,6 +259,7 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
         epsilon_x_n=lo.number("epsilon_x_n", 0.0),
         epsilon_z_n=lo.number("epsilon_z_n", 0.0),
         theta_max_rad=lo.number("theta_max_rad", 0.0, math.pi / 2, strict_lo=True),
+        split_theta_max_rad=lo.number("split_theta_max_rad", 0.0, math.pi / 2, strict_lo=True),
         k_x=lo.array("k_x", (3, 9)),
         gamma_lqr=_non_negative_array(lo, "gamma_lqr", 3),
         gamma_regressor=_non_negative_array(lo, "gamma_regressor", 7),
@@ -306,9 +312,12 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
     mode_switch = ModeSwitchGains(to_bi, to_quad, ms.number("dwell_s", 0.0, 10.0), str(policy))
 
     mo = root.table("model")
-    mo.check_known({"cl_alpha_per_rad", "cd0", "cd90", "cm0", "cm_alpha_per_rad", "lateral_cd"})
+    mo.check_known(
+        {"cl_alpha_per_rad", "cl_stall_rad", "cd0", "cd90", "cm0", "cm_alpha_per_rad", "lateral_cd"}
+    )
     model = ModelEstimate(
         cl_alpha_per_rad=mo.number("cl_alpha_per_rad", 0.0, 10.0),
+        cl_stall_rad=mo.number("cl_stall_rad", 0.0, 0.6, strict_lo=True),
         cd0=mo.number("cd0", 0.0, 2.0),
         cd90=mo.number("cd90", 0.0, 3.0),
         cm0=mo.number("cm0", -1.0, 1.0),

@@ -80,11 +80,26 @@ def lift_drag_coefficients(model: ModelEstimate, alpha_rad: float) -> tuple[floa
     """The controller's C_l, C_d at any angle of attack (hats of eq. 3.37-3.38).
 
     Decision: the linear C_l = C_l,alpha alpha of eq. 3.42 is meaningless at the 90 deg of hover
-    and transition; ``C_l = C_l,alpha sin(a) cos(a)``, ``C_d = C_d0 + C_d90 sin^2(a)`` agree with it
-    at small alpha and stay bounded through 180 deg.
+    and transition. The controller uses C_l,alpha alpha up to the stall angle, then a lift that
+    decays over 0.2 rad to the flat plate's 0.5 sin(2 alpha) (deliberately low: an over-estimated
+    lift makes the controller cut the thrust that still carries the vehicle through the stalled
+    part of the transition); ``C_d = C_d0 + C_d90 sin^2(a)``. Odd in alpha, period pi.
     """
-    s, c = math.sin(alpha_rad), math.cos(alpha_rad)
-    return model.cl_alpha_per_rad * s * c, model.cd0 + model.cd90 * s * s
+    s = math.sin(alpha_rad)
+    cd = model.cd0 + model.cd90 * s * s
+    a = math.atan2(math.sin(alpha_rad), math.cos(alpha_rad))  # (-pi, pi]
+    sign = 1.0 if a >= 0 else -1.0
+    a = abs(a)
+    a = math.pi - a if a > 0.5 * math.pi else a  # lift of a plate is symmetric about 90 deg
+    stall = model.cl_stall_rad
+    if a <= stall:
+        cl = model.cl_alpha_per_rad * a
+    else:
+        taper = max(0.0, 1.0 - (a - stall) / 0.2)
+        cl = max(0.5 * math.sin(2.0 * a), model.cl_alpha_per_rad * stall * taper)
+    if abs(math.atan2(math.sin(alpha_rad), math.cos(alpha_rad))) > 0.5 * math.pi:
+        sign = -sign
+    return sign * cl, cd
 
 
 def aero_compensation(
@@ -112,15 +127,21 @@ def condition_forces(
 ) -> tuple[float, float, float]:
     """The case analysis of eq. 3.46 (pitch) and 3.72 (yaw), made total (decision #5).
 
-    Eq. 3.46 uses the signed F_Z only when a downward thrust is demanded (``m g - F_Z > eps_Z``)
-    with a significant forward force, and |F_Z| otherwise; forward forces ``|F_X| <= eps_X`` are
-    ignored (pitch command pi/2, rows 5-6) unless a downward thrust is demanded (row 4). The rows
-    leave ``m g - F_Z = eps_Z`` uncovered (rows 1 and 3 are both strict) and rows 4 and 6 overlap
-    at equality: here every boundary belongs to the "|F_Z|" branch. Eq. 3.72 gets the same rules
-    with eps_Y for the lateral force.
+    Rows 5-6 of eq. 3.46 (rows 5-6 of eq. 3.72): a forward (lateral) force ``|F_X| <= eps_X``
+    (``|F_Y| <= eps_Y``) is ignored, the command stays at pi/2 (0), unless a downward thrust is
+    demanded (``m g - F_Z >= eps_Z``, row 4, where the small force is kept). The rows leave
+    ``m g - F_Z = eps_Z`` uncovered (rows 1 and 3 are strict) and rows 4 and 6 overlap at
+    equality: every boundary belongs to the "downward" branch here.
+
+    Row 1 uses the signed F_Z when a downward force is demanded, i.e. it points the nose below
+    the horizon to thrust downwards; for a tail-sitter at speed that is a dive into the ground
+    (in simulation it flips the vehicle as soon as the lift estimate exceeds the weight). Rows 2-3
+    use |F_Z|, which thrusts *up* when down is asked for. Decision: the upward force is clamped
+    at 0 (the thrust cannot pull down; less lift is obtained by less thrust and pitch), which is
+    continuous where the printed rows are not.
     """
-    downward = weight_n - f_z > eps_z
-    f_up = f_z if downward else abs(f_z)
+    downward = weight_n - f_z >= eps_z
+    f_up = max(f_z, 0.0)
     fx = f_x if (abs(f_x) > eps_x or downward) else 0.0
     fy = f_y if (abs(f_y) > eps_y or downward) else 0.0
     return fx, fy, f_up
@@ -130,13 +151,18 @@ def thrust_magnitude(force_norm_n: float, tilt_error_rad: float, theta_max_rad: 
     """Eq. 3.56 with decision #5.
 
     The printed cases pick ``|F_X| / cos`` when F_Z > 0, which is about zero thrust in hover;
-    the cases differ only by the sign of F_Z, which does not change the thrust needed. Used:
-    ``||F|| / cos(error)`` while the tilt error is below theta_max (the thrust's component along
-    the demanded direction is then ||F||), ``||F||`` otherwise (case 3).
+    the cases differ only by the sign of F_Z, which does not change the thrust needed. Used: while
+    the tilt error is below theta_max, ``||F|| / cos(error)`` (the thrust's component along the
+    demanded direction is then ||F||, as printed); beyond it the printed "otherwise ||F||"
+    thrusts at full magnitude in the wrong direction (in biplane mode, with the nose forward and
+    an upward force demanded, it accelerates the vehicle without bound in simulation), so the
+    thrust is the demand's projection on the thrust axis, scaled to be continuous at theta_max:
+    ``||F|| max(cos(error), 0) / cos^2(theta_max)``.
     """
+    c = math.cos(tilt_error_rad)
     if abs(tilt_error_rad) < theta_max_rad:
-        return force_norm_n / math.cos(tilt_error_rad)
-    return force_norm_n
+        return force_norm_n / c
+    return force_norm_n * max(c, 0.0) / math.cos(theta_max_rad) ** 2
 
 
 def thrust_split(

@@ -39,6 +39,7 @@ class Direction:
     forwarded: int = 0
     dropped: int = 0
     seen_types: dict[str, int] = field(default_factory=dict)
+    last_forwarded: dict[str, mavlink2.MAVLink_message] = field(default_factory=dict)
 
 
 class UdpProxy:
@@ -124,6 +125,8 @@ class UdpProxy:
                 return
             data = mutated
         d.forwarded += 1
+        for msg in decode_all(data):
+            d.last_forwarded[msg.get_type()] = msg
         if d.delay_s > 0:
             due = time.monotonic() + d.delay_s
             heapq.heappush(self._pending, (due, next(self._counter), out, data, addr))

@@ -1,0 +1,253 @@
+"""The runner against LINK's real simulated PX4-like vehicle over loopback MAVLink.
+
+Faults are made by a real UDP proxy on 127.0.0.1 (``proxy.py``) between the runner's vehicle link
+and the simulated vehicle. Every failsafe test checks the *vehicle side* at the end: the simulated
+autopilot is disarmed and its motors are at zero.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import time
+
+import pytest
+
+from flight.link import open_vehicle
+from flight.link.sim_url import SimOptions, start_sim_server
+from flight.runner import (
+    ControllerRunner,
+    LandingConfig,
+    RunnerState,
+    StartConfig,
+    Termination,
+    WatchdogConfig,
+)
+from flight.runner.cli import build_controller
+from flight.trajectory.profiles import hover_profile
+from qrbp.cli import main as qrbp_main
+
+from .proxy import UdpProxy, fuzz_bytes, random_datagram, rewrite_fields
+
+pytestmark = pytest.mark.slow
+
+# Overruns are not the subject here (the watchdog's own tests are); a loaded CI machine must not
+# turn these into overrun aborts. Stale / invalid / jump limits stay at their defaults.
+TOLERANT = WatchdogConfig(overrun_periods=10.0, overrun_abort_count=50, hang_abort_s=1.0)
+
+
+@pytest.fixture
+def server():
+    srv = start_sim_server(SimOptions(), urls=("udpin:127.0.0.1:0",))
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture
+def proxy(server):
+    with UdpProxy(("127.0.0.1", server.ports[0])) as p:
+        yield p
+
+
+@pytest.fixture
+def vehicle(proxy):
+    v = open_vehicle(proxy.url)
+    v.connect(timeout_s=30.0)
+    yield v
+    v.close()
+
+
+def make_runner(vehicle, hold_s=6.0, **kw):
+    traj = hover_profile(altitude_m=0.5, climb_rate_m_s=0.5, hold_s=hold_s)
+    kw.setdefault("watchdog", TOLERANT)
+    return ControllerRunner(
+        vehicle,
+        build_controller(None, "hover", 100.0),
+        traj,
+        landing=LandingConfig(ramp_s=0.5),
+        start=StartConfig(preroll_s=0.3),
+        **kw,
+    )
+
+
+def start_flying(runner):
+    runner.check()
+    runner.arm()
+    runner.start()
+    deadline = time.monotonic() + 15.0
+    while runner.state is not RunnerState.RUNNING:
+        assert not runner.state.final, runner.status().reason
+        assert time.monotonic() < deadline, "never reached RUNNING"
+        time.sleep(0.01)
+    time.sleep(1.0)  # airborne, climbing
+
+
+def wait_vehicle_safe(server, proxy=None, timeout_s=15.0):
+    """The vehicle side is safe: the simulated autopilot is disarmed and (when given a proxy) the
+    last actuator controls that reached it were zero.
+
+    (The simulator's mixer maps U = 0 to small non-zero motor commands, so its motor outputs are
+    not the criterion; a disarmed PX4 outputs its disarmed values whatever the mixer says.)
+    """
+    deadline = time.monotonic() + timeout_s
+    while server.armed:
+        assert time.monotonic() < deadline, f"vehicle still armed, mode {server.mode}"
+        time.sleep(0.02)
+    if proxy is not None:
+        last = proxy.to_vehicle.last_forwarded["SET_ACTUATOR_CONTROL_TARGET"]
+        assert list(last.controls[:4]) == [0.0, 0.0, 0.0, 0.0]
+
+
+def finish(runner, timeout_s=20.0):
+    result = runner.wait(timeout_s)
+    assert result is not None, f"runner hung in {runner.state}"
+    assert result.state is RunnerState.ABORTED or result.success
+    assert result.outputs_zeroed or result.termination is Termination.LINK_LOST
+    return result
+
+
+# ------------------------------------------------------------------------------ hover vs simulate
+def test_hover_lockstep_matches_simulate(capsys):
+    """`qrbp fly --lockstep` over MAVLink flies the hover profile like `qrbp simulate`.
+
+    Stated tolerance: each RMS position error within 0.02 m of the numerical simulation's and
+    below 0.05 m; final position within 0.05 m of the start; max |pitch from hover| within 2 deg;
+    flight time = the trajectory (14 s) plus at most the 1 s landing ramp. The differences come
+    from the MAVLink path: the estimate instead of truth in the RMS, and one step of telemetry
+    delay.
+    """
+    from flight.simulate import run_simulation
+
+    code = qrbp_main(["fly", "--arm", "--lockstep", "--json"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    fly = json.loads(out)
+    sim = run_simulation("hover").summary()
+    assert fly["status"] == "completed" and sim["status"] == "completed"
+    assert fly["disarmed"] and fly["outputs_zeroed"]
+    for axis in "xyz":
+        assert fly["rms_m"][axis] < 0.05
+        assert abs(fly["rms_m"][axis] - sim["rms_m"][axis]) < 0.02, axis
+    assert math.dist(list(fly["final_pos_m"].values()), [0, 0, 0]) < 0.05
+    assert abs(fly["max_abs_pitch_deg"] - sim["max_abs_pitch_deg"]) < 2.0
+    assert sim["sim_s"] <= fly["sim_s"] <= sim["sim_s"] + 1.05
+    assert set(sim) >= {"sim_s", "wall_s", "status", "rms_m", "max_abs_pitch_deg", "final_pos_m"}
+    assert set(fly) >= {k for k in sim if k not in ("reason", "profile", "controller", "stand",
+                                                   "seed", "rms_deg", "realtime_factor")}  # fmt: skip
+
+
+def test_fly_refuses_to_arm_without_arm(server, capsys):
+    url = f"udpout:127.0.0.1:{server.ports[0]}"
+    code = qrbp_main(["fly", "--connect", url])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "refusing to arm without --arm" in err and "--arm" in err
+    assert "Traceback" not in err
+    assert not server.armed
+
+
+def test_fly_bad_trajectory_file_is_one_line_error(tmp_path, capsys):
+    bad = tmp_path / "t.csv"
+    bad.write_text("not,a,trajectory\n1,2\n")
+    code = qrbp_main(["fly", "--arm", "--trajectory", str(bad)])
+    err = capsys.readouterr().err
+    assert code == 2 and "t.csv" in err and "Traceback" not in err
+
+
+# ------------------------------------------------------------------------------ failsafes
+def test_offboard_stream_lost(server, proxy, vehicle):
+    """Setpoints stop reaching the vehicle: PX4's failsafe leaves OFFBOARD, the runner ends."""
+    runner = make_runner(vehicle)
+    start_flying(runner)
+    proxy.to_vehicle.mutate = _drop_types({"SET_ACTUATOR_CONTROL_TARGET"})
+    result = finish(runner)
+    assert result.termination is Termination.VEHICLE_LEFT_OFFBOARD, result.reason
+    proxy.to_vehicle.mutate = None
+    wait_vehicle_safe(server)  # disarmed by the runner (force) or by PX4's failsafe
+
+
+def test_telemetry_lost(server, proxy, vehicle):
+    """ODOMETRY stops (everything else flows): the runner's watchdog aborts and disarms."""
+    runner = make_runner(vehicle)
+    start_flying(runner)
+    proxy.to_client.mutate = _drop_types({"ODOMETRY"})
+    result = finish(runner)
+    assert result.termination is Termination.WATCHDOG and "telemetry lost" in result.reason
+    assert result.disarmed
+    wait_vehicle_safe(server, proxy, timeout_s=3.0)
+
+
+def test_link_dropped(server, proxy, vehicle):
+    """Nothing passes either way: the runner aborts on stale telemetry; the vehicle's own
+    offboard-loss failsafe (COM_OBL_RC_ACT = land) lands and disarms it."""
+    runner = make_runner(vehicle)
+    start_flying(runner)
+    proxy.to_vehicle.drop = proxy.to_client.drop = True
+    result = finish(runner)
+    assert result.termination in (Termination.WATCHDOG, Termination.LINK_LOST)
+    assert "telemetry lost" in result.reason or result.termination is Termination.LINK_LOST
+    assert server.mode.value != "OFFBOARD" or not server.armed
+    wait_vehicle_safe(server, timeout_s=20.0)
+
+
+def test_nan_in_telemetry(server, proxy, vehicle):
+    runner = make_runner(vehicle)
+    start_flying(runner)
+
+    def nan_x(msg):
+        msg.x = float("nan")
+
+    proxy.to_client.mutate = rewrite_fields({"ODOMETRY"}, nan_x)
+    result = finish(runner)
+    assert result.termination is Termination.WATCHDOG and "not finite" in result.reason
+    assert result.disarmed
+    wait_vehicle_safe(server, proxy, timeout_s=3.0)
+
+
+def test_position_jump_in_telemetry(server, proxy, vehicle):
+    runner = make_runner(vehicle)
+    start_flying(runner)
+
+    def jump(msg):
+        msg.x += 8.0
+
+    proxy.to_client.mutate = rewrite_fields({"ODOMETRY"}, jump)
+    result = finish(runner)
+    assert result.termination is Termination.WATCHDOG and "jumps" in result.reason
+    assert any(t.verdict == "HOLD" for t in result.ticks)  # rejected before giving up
+    wait_vehicle_safe(server, proxy, timeout_s=3.0)
+
+
+def test_random_and_mutated_bytes_cause_no_crash_or_hang(server, proxy, vehicle):
+    """3 s of random datagrams and corrupted copies of real ones towards the runner's link."""
+    rng = random.Random(1)
+    runner = make_runner(vehicle, hold_s=2.0)
+    start_flying(runner)
+
+    def corrupt(data: bytes) -> bytes:
+        return fuzz_bytes(rng, data) if rng.random() < 0.2 else data
+
+    proxy.to_client.mutate = corrupt
+    t_end = time.monotonic() + 3.0
+    sent = 0
+    while time.monotonic() < t_end and not runner.state.final:
+        proxy.inject_to_client(random_datagram(rng))
+        sent += 1
+        time.sleep(0.002)
+    proxy.to_client.mutate = None
+    result = finish(runner, timeout_s=30.0)
+    assert sent > 100
+    # the flight may finish or abort safely; either way the process is alive and the vehicle safe
+    assert result.state.final
+    wait_vehicle_safe(server, proxy)
+
+
+def _drop_types(types: set[str]):
+    from .proxy import decode_all
+
+    def mutate(data: bytes) -> bytes | None:
+        msgs = decode_all(data)
+        return None if msgs and all(m.get_type() in types for m in msgs) else data
+
+    return mutate

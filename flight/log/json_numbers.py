@@ -170,24 +170,12 @@ def parse_messages(
                     fixups[nfix, 3] = p
                     nfix += 1
                 col += 1
-            elif c == 110:  # null
+            elif c == 110 or c == 116 or c == 102:  # null, true, false
                 if col >= ncols:
                     return i, nfix, layout
-                out[row0 + i, col] = np.nan
+                out[row0 + i, col] = np.nan if c == 110 else (1.0 if c == 116 else 0.0)
                 col += 1
-                p += 4
-            elif c == 116:  # true
-                if col >= ncols:
-                    return i, nfix, layout
-                out[row0 + i, col] = 1.0
-                col += 1
-                p += 4
-            elif c == 102:  # false
-                if col >= ncols:
-                    return i, nfix, layout
-                out[row0 + i, col] = 0.0
-                col += 1
-                p += 5
+                p += 5 if c == 102 else 4
             else:
                 p += 1
         if layout == 0:

@@ -274,7 +274,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     tick_s = args.tick if args.tick is not None else (FAST_TICK_S if args.fast else 0.01)
     session = None
     stop = threading.Event()
-    previous = _install_signals(stop)
+    holder: dict[str, Any] = {}
+    previous = _install_signals(stop, holder)
     recorder = None
     try:
         if args.sim:
@@ -308,6 +309,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
             operator=operator, recorder=recorder, csv_path=out / "samples.csv",
             config=RunnerConfig(tick_s=tick_s, arm=arm), stop=stop, on_progress=bar.update,
         )  # fmt: skip
+        holder["runner"] = runner
+        if stop.is_set():
+            runner.request_stop()
         try:
             result = runner.run()
         except KeyboardInterrupt:
@@ -334,12 +338,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return code
 
 
-def _install_signals(stop: threading.Event) -> dict[int, Any]:
-    """SIGINT/SIGTERM set the stop flag: the runner zeroes and disarms on its next tick."""
+def _install_signals(stop: threading.Event, holder: dict[str, Any]) -> dict[int, Any]:
+    """SIGINT/SIGTERM stop the runner: it zeroes and disarms on its next tick."""
     previous = {}
 
     def handler(signum: int, frame: Any) -> None:
-        stop.set()
+        runner = holder.get("runner")
+        if runner is not None:
+            runner.request_stop()
+        else:
+            stop.set()
 
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):

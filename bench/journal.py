@@ -28,6 +28,8 @@ class JournalState:
     header: dict[str, Any]
     completed: dict[int, dict[str, Any]] = field(default_factory=dict)
     torn_bytes: int = 0
+    params: dict[str, Any] = field(default_factory=dict)
+    """The vehicle's parameter values before the first attempt (restored at the very end)."""
 
     @property
     def finished(self) -> bool:
@@ -56,6 +58,8 @@ def read_journal(path: Path) -> JournalState:
     for rec in records[1:]:
         if rec.get("type") == "step":
             state.completed[int(rec["index"])] = rec
+        elif rec.get("type") == "params" and not state.params:
+            state.params = dict(rec.get("values", {}))
         elif rec.get("type") == "finished":
             state.header["finished"] = True
     return state
@@ -108,6 +112,12 @@ class Journal:
         rec = {"type": "step", "index": index, "step": step, "result": result}
         self._append(rec)
         self.state.completed[index] = rec
+
+    def original_params(self, values: dict[str, Any]) -> None:
+        """Record the vehicle's parameters as found by the first attempt (kept over resumes)."""
+        if not self.state.params:
+            self._append({"type": "params", "values": values})
+            self.state.params = dict(values)
 
     def event(self, text: str, **extra: Any) -> None:
         self._append({"type": "event", "text": text, **extra})

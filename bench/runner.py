@@ -56,6 +56,12 @@ from flight.link.vehicle import FlightMode, Vehicle
 from flight.types import ActuatorInputs
 
 DISARM_PARAM = "COM_DISARM_PRFLT"
+STAND_PARAMS: dict[str, float] = {
+    DISARM_PARAM: -1.0,  # PX4 disarms 10 s after arming without take-off: off for the stand
+    "COM_OBL_RC_ACT": 7,  # offboard stream lost (our link dead): the vehicle disarms itself
+    "COM_OF_LOSS_T": 1.0,  # ... after 1 s (PX4 default)
+}
+"""Set for the run, restored after (in ``finally``)."""
 
 
 class Operator(Protocol):
@@ -83,10 +89,12 @@ class AutoOperator:
 @dataclass(frozen=True, slots=True)
 class RunnerConfig:
     """tick_s: command/poll period; link_timeout_s: heartbeat age that counts as a lost link;
+    telemetry_timeout_s: age of the last telemetry sample that counts as a lost link;
     arm: the explicit user consent to arm the vehicle; param_timeout_s: per parameter call."""
 
     tick_s: float = 0.01
-    link_timeout_s: float = 2.0
+    link_timeout_s: float = 3.0
+    telemetry_timeout_s: float = 1.5
     arm: bool = False
     param_timeout_s: float = 2.0
     offboard_lead_s: float = 0.5
@@ -190,7 +198,7 @@ class StandRunner:
         self._target = ActuatorInputs.zero()
         self._mounted = 1
         self._armed = False
-        self._saved_param: float | int | None = None
+        self._saved_params: dict[str, float | int] = {}
         self._t0 = clock.now()
         self._waiting_wall_s = 0.0
         self._latest: dict[str, CellReading] = {}
@@ -277,7 +285,8 @@ class StandRunner:
 
     def _preflight(self) -> None:
         """Checks before anything is commanded: link, battery limits, cells alive."""
-        self._check_link()
+        self.sensor.clear_faults()
+        self._wait_for_link()
         v = self._battery_v()
         lim = self.rig.limits
         if math.isfinite(v) and not lim.min_voltage_v <= v <= lim.max_voltage_v:
@@ -286,6 +295,20 @@ class StandRunner:
                 f"{lim.max_voltage_v}] V: not starting"
             )
         self._wait_for_cells()
+
+    def _wait_for_link(self) -> None:
+        """A link that just came back needs a heartbeat before the run may start."""
+        deadline = time.monotonic() + 2 * self.config.link_timeout_s
+        while True:
+            try:
+                self._check_link()
+                return
+            except LinkError:
+                if time.monotonic() > deadline:
+                    raise
+            # zero setpoints are safe and keep a lockstep vehicle (and its telemetry) going
+            self.vehicle.send_actuator_controls(ActuatorInputs.zero())
+            time.sleep(0.05)
 
     def _wait_for_cells(self) -> None:
         """Give the cells up to the stale timeout (plus a margin) to send their first frames."""
@@ -307,11 +330,20 @@ class StandRunner:
             raise SafetyError(
                 "arming needs an explicit user action: pass --arm (the props will spin)"
             )
-        try:
-            self._saved_param = self.vehicle.get_param(DISARM_PARAM, self.config.param_timeout_s)
-        except QrbpError as err:
-            self._event(f"could not read {DISARM_PARAM}: {err}; it will be set to -1 anyway")
-        self.vehicle.set_param(DISARM_PARAM, -1.0, self.config.param_timeout_s)
+        for name, value in STAND_PARAMS.items():
+            try:
+                self._saved_params[name] = self.vehicle.get_param(name, self.config.param_timeout_s)
+            except QrbpError as err:
+                if name == DISARM_PARAM:
+                    raise SafetyError(f"cannot read {name} to restore it later: {err}") from err
+                self._event(f"vehicle has no {name} ({err}); left alone")
+                continue
+            self.vehicle.set_param(name, value, self.config.param_timeout_s)
+        # a resumed run restores what the first attempt found, not the stand values it left
+        self.journal.original_params(self._saved_params)
+        for name, value in self.journal.state.params.items():
+            if name in self._saved_params:
+                self._saved_params[name] = value
         self._hold(self.config.offboard_lead_s)
         self.vehicle.set_mode(FlightMode.OFFBOARD)
         self._arm()
@@ -336,11 +368,11 @@ class StandRunner:
                 self._armed = False
             except Exception as err:  # the link may be gone; outputs were zeroed above
                 self._event(f"disarm failed: {err}")
-        if self._saved_param is not None:
+        for name, value in self._saved_params.items():
             try:
-                self.vehicle.set_param(DISARM_PARAM, self._saved_param, 1.0)
+                self.vehicle.set_param(name, value, 1.0)
             except Exception as err:
-                self._event(f"could not restore {DISARM_PARAM}={self._saved_param}: {err}")
+                self._event(f"could not restore {name}={value}: {err}")
         self._event(f"safe: outputs zero, disarmed ({reason or 'run finished'})")
         with contextlib.suppress(Exception):
             self.journal.event(f"stopped: {reason or 'finished'}")
@@ -348,6 +380,12 @@ class StandRunner:
     def _note_fault(self) -> None:
         if self._fault_t is None:
             self._fault_t = self.clock.now()
+
+    def request_stop(self) -> None:
+        """Stop safely at the next tick (Ctrl-C, SIGTERM, UI); the zero latency counts from here."""
+        if self._fault_t is None:
+            self._fault_t = self.clock.now()
+        self.stop.set()
 
     def _restore(self, steps: Sequence[Step], start_idx: int) -> None:
         """Resuming: re-prompt for the cell position and go back to the last target."""
@@ -575,6 +613,14 @@ class StandRunner:
                 f"vehicle link lost: no heartbeat for {h.heartbeat_age_s:.2f} s "
                 f"(> {self.config.link_timeout_s} s)"
             )
+        tel = self.vehicle.latest()
+        if tel is not None:
+            age = time.monotonic() - tel.received_monotonic_s
+            if age > self.config.telemetry_timeout_s:
+                raise LinkError(
+                    f"vehicle link lost: no telemetry for {age:.2f} s "
+                    f"(> {self.config.telemetry_timeout_s} s)"
+                )
         if self._armed and not h.armed and h.heartbeat_age_s < 0.5:
             self._armed_lost_ticks = getattr(self, "_armed_lost_ticks", 0) + 1
             if self._armed_lost_ticks > int(1.5 / self.config.tick_s):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import itertools
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -80,6 +81,7 @@ class SimSession:
         for b in self.buses:
             b.shutdown()
         self.vehicle.close()
+        self.server.stop()  # idempotent; open_vehicle's own server is already stopped
 
 
 def stand_params(rig: Rig) -> Any:
@@ -116,26 +118,33 @@ def open_sim_session(
     seed: int = 0,
     behaviour: CellBehaviour | None = None,
     simulator: Any = None,
-    vehicle_url: str | None = None,
+    via: Callable[[int], str] | None = None,
     connect_timeout_s: float = 10.0,
 ) -> SimSession:
     """Start the simulated vehicle (in-process, on loopback) and its simulated cells.
 
-    ``vehicle_url`` overrides the ``sim:`` URL (tests put a fault proxy in between: then the
-    server is started here and the vehicle connects through the proxy).
+    ``via(port) -> url``: connect through something else (tests put a fault proxy between the
+    vehicle's port and the client); the server is then stopped by :meth:`SimSession.close`.
     """
     from flight.link import open_vehicle
 
     sim = simulator if simulator is not None else make_simulator(rig, seed)
-    lock = "1" if fast else "0"
-    vehicle = open_vehicle(f"sim:?stand=thrust&lockstep={lock}", simulator=sim)
-    server = vehicle.server  # type: ignore[attr-defined]
-    if fast:
-        server.lockstep_dt_s = tick_s
+    url = f"sim:?stand=thrust&lockstep={'1' if fast else '0'}&dt={tick_s:g}&seed={seed}"
+    if via is None:
+        vehicle = open_vehicle(url, simulator=sim)
+        server = vehicle.server  # type: ignore[attr-defined]
+    else:
+        from flight.link.sim_url import sim_options, start_sim_server
+        from flight.link.urls import parse_url
+
+        server = start_sim_server(sim_options(parse_url(url)), sim)
+        vehicle = open_vehicle(via(server.ports[0]))
+        vehicle.server = server  # type: ignore[attr-defined]
     try:
         vehicle.connect(timeout_s=connect_timeout_s)
     except LinkTimeout:
         vehicle.close()
+        server.stop()
         raise
     name = f"qrbp-sim-stand-{next(_bus_names)}-{id(server)}"
     tx = can.Bus(interface="virtual", channel=name, receive_own_messages=False)

@@ -281,8 +281,10 @@ class Simulator:
         q_wxyz: Array | None = None,
         omega_frd_rad_s: Array | None = None,
         rotor_thrust_n: Array | None = None,
+        battery_charge: float | None = None,
     ) -> None:
-        """Overwrite parts of the true state (tests, initial conditions); the rest is kept."""
+        """Overwrite parts of the true state (tests, initial conditions, a fresh battery on a long
+        stand session); the rest is kept."""
         x = self._x
         if pos_ned_m is not None:
             x[k.X_POS : k.X_POS + 3] = pos_ned_m
@@ -296,6 +298,10 @@ class Simulator:
         if rotor_thrust_n is not None:
             t = np.clip(np.asarray(rotor_thrust_n, dtype=float), 0.0, None)
             x[k.X_N : k.X_N + 4] = np.sqrt(t / self._p[k.P_TREF])
+        if battery_charge is not None:
+            if not 0.0 <= battery_charge <= 1.0:
+                raise ValueError(f"battery_charge {battery_charge}: expected 0..1")
+            x[k.X_CHARGE] = battery_charge
         self._ring[:] = x
 
     def state_vector(self) -> Array:

@@ -133,3 +133,22 @@ def test_vehicle_rests_on_the_ground_and_ground_is_below_the_tail() -> None:
     p = load_vehicle()
     tail = -(p.wings.quarter_chord_x_m - 0.75 * p.wings.chord_m)
     assert sim.ground_z_m == pytest.approx(tail, abs=5e-3)
+
+
+def test_battery_sags_under_load_and_discharges() -> None:
+    sim = Simulator(stand="thrust")
+    v_idle = sim.battery_v()
+    sim.step(ActuatorInputs(0.9, 0.0, 0.0, 0.0), 1.0)
+    v_load = sim.battery_v()
+    charge = sim.truth().battery_charge
+    assert v_load < v_idle - 0.3  # sag under ~70 N of thrust
+    assert charge < sim.params.battery.initial_charge
+    sim.step(ActuatorInputs.zero(), 0.5)
+    assert sim.battery_v() > v_load  # recovers when unloaded
+    full = Simulator(stand="thrust")
+    full.set_state(battery_charge=1.0)
+    empty = Simulator(stand="thrust")
+    empty.set_state(battery_charge=0.05)
+    for s in (full, empty):
+        s.step(ActuatorInputs(0.5, 0.0, 0.0, 0.0), 0.3)
+    assert full.rotor_thrust_n().sum() > 1.05 * empty.rotor_thrust_n().sum()

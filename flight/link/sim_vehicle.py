@@ -33,6 +33,9 @@ controller of ODOMETRY.
 Several clients: every URL is one link (default: send to 14540 and 14550 like PX4 SITL); replies
 go back on the link a request came in on, telemetry goes out on all of them.
 
+Bench motor tests: MAV_CMD_ACTUATOR_TEST (310) and MAV_CMD_DO_MOTOR_TEST (209, percent) drive
+single motors past the mixer while disarmed, with COM_MOT_TEST_EN, for at most 3 s per command.
+
 Signing: with ``signing_key`` everything sent is signed and only HEARTBEAT and RADIO_STATUS are
 accepted unsigned; unsigned or wrongly signed commands are dropped unanswered (the client times
 out), as PX4 does.
@@ -94,6 +97,8 @@ CAPABILITIES = (
     | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
 )
+MOTOR_TEST_MAX_S = 3.0
+"""PX4 ends a motor test after at most 3 s (re-send the command to hold it)."""
 FTP_NAK = 129
 FTP_ERR_UNKNOWN_COMMAND = 7
 FTP_ERR_FILE_NOT_FOUND = 10
@@ -229,6 +234,7 @@ class SimVehicleServer:
         self._threads: list[threading.Thread] = []
         self._state_lock = threading.Lock()  # autopilot + streams, between loop and handlers
         self._est: StateEstimate | None = None
+        self._motor_test: tuple[np.ndarray, float] | None = None  # (commands 0..1, until sim s)
         self._prev_vel = np.zeros(3)
         self._accel_frd = np.array([0.0, 0.0, -GRAVITY_M_S2])
         self._state_streams = _make_streams(tm.STATE_STREAMS_HZ, 0.0)
@@ -334,7 +340,8 @@ class SimVehicleServer:
 
     def _setpoint_driven(self) -> bool:
         ap = self.autopilot
-        return self.lockstep and (not ap.armed or ap.mode == FlightMode.OFFBOARD)
+        idle = not ap.armed and self._motor_test is None
+        return self.lockstep and (idle or (ap.armed and ap.mode == FlightMode.OFFBOARD))
 
     # ----- threads -----------------------------------------------------------------------------
 
@@ -394,9 +401,15 @@ class SimVehicleServer:
         """One physics step with the current mode's inputs, then the state streams due."""
         est = self._current_est()
         ap = self.autopilot
+        test = self._motor_test
+        if test is not None and (ap.armed or self._sim_t() >= test[1]):
+            test = self._motor_test = None  # a motor test ends on arming or after its timeout
         u = ap.inputs(est, dt_s, self._sim_t())
         with self.lock:
-            self.simulator.step(u, dt_s)
+            if test is not None:
+                self.simulator.set_motor_commands(test[0], dt_s)  # type: ignore[attr-defined]
+            else:
+                self.simulator.step(u, dt_s)
             est = self.simulator.estimate()
         self.steps += 1
         self._est = est
@@ -642,9 +655,35 @@ class SimVehicleServer:
             return self._send_requested(link, mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         if command == mavlink2.MAV_CMD_GET_HOME_POSITION:
             return self._send_requested(link, mavlink2.MAVLINK_MSG_ID_HOME_POSITION)
+        if command == mavlink2.MAV_CMD_ACTUATOR_TEST:
+            # param1 value -1..1 (NaN: off), param2 timeout s, param5 output function (1 = motor 1)
+            value = p[0] if math.isfinite(p[0]) else 0.0
+            return self._start_motor_test(int(p[4]) - 1, max(value, 0.0), p[1])
+        if command == mavlink2.MAV_CMD_DO_MOTOR_TEST:
+            # param1 motor (1-based), param2 throttle type, param3 value, param4 timeout s
+            if int(p[1]) != mavlink2.MOTOR_TEST_THROTTLE_PERCENT:
+                return CommandResult(mavlink2.MAV_RESULT_UNSUPPORTED, "Motor test: percent only")
+            return self._start_motor_test(int(p[0]) - 1, p[2] / 100.0, p[3])
         if command == mavlink2.MAV_CMD_DO_SET_HOME:
             return accepted if p[0] == 1.0 else unsupported
         return unsupported  # every command gets an answer, unknown ones included
+
+    def _start_motor_test(self, motor: int, value: float, timeout_s: float) -> CommandResult:
+        """PX4 bench motor test: one motor, bypassing the mixer, disarmed only, at most 3 s."""
+        if self.autopilot.armed:
+            return CommandResult(mavlink2.MAV_RESULT_DENIED, "Motor test denied: armed")
+        if not int(self.params.get("COM_MOT_TEST_EN")):
+            return CommandResult(mavlink2.MAV_RESULT_DENIED, "Motor test denied: COM_MOT_TEST_EN")
+        if not hasattr(self.simulator, "set_motor_commands"):
+            return CommandResult(mavlink2.MAV_RESULT_UNSUPPORTED)
+        n = len(np.asarray(self.simulator.motor_outputs()))
+        if not (0 <= motor < n and math.isfinite(value) and math.isfinite(timeout_s)):
+            return CommandResult(mavlink2.MAV_RESULT_DENIED, f"Motor test: no motor {motor + 1}")
+        commands = np.zeros(n) if self._motor_test is None else self._motor_test[0].copy()
+        commands[motor] = min(max(value, 0.0), 1.0)
+        duration = min(max(timeout_s, 0.0), MOTOR_TEST_MAX_S)
+        self._motor_test = (commands, self._sim_t() + duration)
+        return CommandResult(mavlink2.MAV_RESULT_ACCEPTED)
 
     def _set_interval(self, msg_id: int, interval_us: float) -> CommandResult:
         if msg_id == mavlink2.MAVLINK_MSG_ID_HEARTBEAT:

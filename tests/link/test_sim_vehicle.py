@@ -383,3 +383,87 @@ def test_stand_is_passed_through_and_never_airborne() -> None:
         state = c.wait_type("EXTENDED_SYS_STATE")
         assert state.landed_state == CMD.MAV_LANDED_STATE_ON_GROUND
         c.close()
+
+
+def test_motor_test_drives_one_motor_disarmed_for_a_bounded_time() -> None:
+    from flight.sim import Simulator
+
+    with SimVehicleServer(Simulator(stand="thrust"), ["udpin:127.0.0.1:0"]) as srv:
+        c = RawClient(srv.ports[0])
+        ack = c.command(CMD.MAV_CMD_DO_MOTOR_TEST, 2, CMD.MOTOR_TEST_THROTTLE_PERCENT, 30, 0.4)
+        assert ack.result == CMD.MAV_RESULT_ACCEPTED
+        out = c.wait(
+            lambda m: m.get_type() == "ACTUATOR_OUTPUT_STATUS" and m.actuator[1] > 0.29, 2.0
+        )
+        assert out is not None and max(out.actuator[0], out.actuator[2], out.actuator[3]) == 0.0
+        off = c.wait(
+            lambda m: m.get_type() == "ACTUATOR_OUTPUT_STATUS" and m.actuator[1] == 0.0, 3.0
+        )
+        assert off is not None  # stopped by its own timeout
+        c.command(CMD.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        denied = c.command(CMD.MAV_CMD_ACTUATOR_TEST, 0.5, 1.0, 0, 0, 1)
+        assert denied.result == CMD.MAV_RESULT_DENIED  # never while armed
+        c.close()
+
+
+def _offboard_with(client: RawClient, send_setpoint, duration_s: float) -> None:
+    for _ in range(5):
+        send_setpoint()
+        time.sleep(0.02)
+    assert _set_mode(client, FlightMode.OFFBOARD).result == CMD.MAV_RESULT_ACCEPTED
+    assert client.command(CMD.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == CMD.MAV_RESULT_ACCEPTED
+    end = time.monotonic() + duration_s
+    while time.monotonic() < end:
+        send_setpoint()
+        time.sleep(0.03)
+
+
+def test_position_target_is_flown_by_the_internal_controller() -> None:
+    sim = StandInSimulator(physics_hz=250.0)
+    with SimVehicleServer(sim, ["udpin:127.0.0.1:0"], speed=4.0) as srv:
+        c = RawClient(srv.ports[0])
+        mask = 0b110111111000  # position only, yaw ignored
+
+        def setpoint() -> None:
+            c.send(c.mav.set_position_target_local_ned_encode(
+                0, 1, 1, CMD.MAV_FRAME_LOCAL_NED, mask, 0.5, 0.0, -1.0, 0, 0, 0, 0, 0, 0, 0, 0))  # fmt: skip
+
+        _offboard_with(c, setpoint, 2.5)  # ~10 s simulated
+        assert np.allclose(sim.pos, [0.5, 0.0, -1.0], atol=0.15)
+        c.close()
+
+
+def test_attitude_target_with_thrust_climbs_level() -> None:
+    sim = StandInSimulator(physics_hz=250.0)
+    with SimVehicleServer(sim, ["udpin:127.0.0.1:0"], speed=2.0) as srv:
+        c = RawClient(srv.ports[0])
+        q_hover_j = [float(x) for x in (0.70710678, 0.0, 0.70710678, 0.0)]  # nose up = level P
+
+        def setpoint() -> None:
+            c.send(c.mav.set_attitude_target_encode(0, 1, 1, 0b111, q_hover_j, 0, 0, 0, 0.6))
+
+        _offboard_with(c, setpoint, 0.8)
+        assert sim.pos[2] < -0.3  # climbed
+        assert abs(sim.pos[0]) < 0.1 and abs(sim.pos[1]) < 0.1  # and stayed level
+        c.close()
+
+
+def test_takeoff_command_climbs_to_the_takeoff_altitude_and_holds() -> None:
+    sim = StandInSimulator(physics_hz=250.0)
+    with SimVehicleServer(sim, ["udpin:127.0.0.1:0"], speed=4.0) as srv:
+        c = RawClient(srv.ports[0])
+        _set_param(c, "MIS_TAKEOFF_ALT", 1.0, px4.MAV_PARAM_TYPE_REAL32)
+        c.command(CMD.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        nan = float("nan")
+        ack = c.command(CMD.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan)
+        assert ack.result == CMD.MAV_RESULT_ACCEPTED
+        hb = c.wait(
+            lambda m: (
+                m.get_type() == "HEARTBEAT"
+                and px4.decode_custom_mode(m.custom_mode) == FlightMode.HOLD
+            ),
+            10.0,
+        )
+        assert hb is not None
+        assert sim.pos[2] == pytest.approx(-1.0, abs=0.35)
+        c.close()

@@ -467,3 +467,39 @@ def test_takeoff_command_climbs_to_the_takeoff_altitude_and_holds() -> None:
         assert hb is not None
         assert sim.pos[2] == pytest.approx(-1.0, abs=0.35)
         c.close()
+
+
+def test_mission_upload_is_vehicle_driven_and_re_requests_a_lost_item(client: RawClient) -> None:
+    mtype = CMD.MAV_MISSION_TYPE_MISSION
+    client.send(client.mav.mission_count_encode(1, 1, 2, mtype))
+    first = client.wait_type("MISSION_REQUEST_INT", seq=0)
+    assert first is not None
+    t_first = time.monotonic()
+    again = client.wait_type("MISSION_REQUEST_INT", 2.0, seq=0)  # we "lost" the request
+    assert again is not None and time.monotonic() - t_first >= 0.2
+    for seq in (0, 0, 1):  # item 0 twice: a duplicate is answered by asking for item 1 again
+        client.send(client.mav.mission_item_int_encode(
+            1, 1, seq, CMD.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, CMD.MAV_CMD_NAV_WAYPOINT, 0, 1,
+            0, 0, 0, float("nan"), 473977420 + seq, 85455940, 2.0, mtype))  # fmt: skip
+        if seq == 0:
+            assert client.wait_type("MISSION_REQUEST_INT", 1.0, seq=1) is not None
+    ack = client.wait_type("MISSION_ACK")
+    assert ack is not None and ack.type == CMD.MAV_MISSION_ACCEPTED
+    client.send(client.mav.mission_request_list_encode(1, 1, mtype))
+    assert client.wait_type("MISSION_COUNT").count == 2
+
+
+def test_mission_with_a_local_frame_is_refused(client: RawClient) -> None:
+    mtype = CMD.MAV_MISSION_TYPE_MISSION
+    client.send(client.mav.mission_count_encode(1, 1, 1, mtype))
+    assert client.wait_type("MISSION_REQUEST_INT", seq=0) is not None
+    client.send(client.mav.mission_item_int_encode(
+        1, 1, 0, CMD.MAV_FRAME_LOCAL_NED, CMD.MAV_CMD_NAV_WAYPOINT, 0, 1,
+        0, 0, 0, 0, 1, 2, -3.0, mtype))  # fmt: skip
+    ack = client.wait_type("MISSION_ACK")
+    assert ack is not None and ack.type == CMD.MAV_MISSION_UNSUPPORTED_FRAME
+
+
+def test_request_message_of_an_unknown_id_is_denied(client: RawClient) -> None:
+    ack = client.command(CMD.MAV_CMD_REQUEST_MESSAGE, 397)  # COMPONENT_METADATA: not served
+    assert ack is not None and ack.result == CMD.MAV_RESULT_DENIED

@@ -23,29 +23,33 @@ def _load() -> str:
         return "n/a"
 
 
-def bench_loop_cpu() -> None:
+def bench_loop_cpu(controller: str | None) -> None:
     """The same closed loop in-process, timed by wall clock and by this process's CPU time (on a
     shared, overloaded machine the CPU-time figure is what the code itself costs)."""
-    from flight.simulate import run_simulation
+    from flight.simulate import DEFAULT_CONTROLLER, run_simulation
 
-    run_simulation("hover")
+    name = controller or DEFAULT_CONTROLLER
+    run_simulation("hover", controller=name)
     t0, c0 = time.perf_counter(), time.process_time()
-    r = run_simulation("hover")
+    r = run_simulation("hover", controller=name)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    tick = np.median(r.tick_us)
     print(
-        f"run_simulation('hover') in-process: {r.sim_s / wall:.1f} x real time by wall clock, "
-        f"{r.sim_s / cpu:.1f} x by CPU time; hover RMS x/y/z = "
+        f"run_simulation('hover', controller={name!r}) in-process: {r.sim_s / wall:.1f} x real "
+        f"time by wall clock, {r.sim_s / cpu:.1f} x by CPU time; controller tick p50 "
+        f"{tick:.0f} us; hover RMS x/y/z = "
         + " / ".join(f"{v * 100:.2f} cm" for v in r.rms_m().values())
     )
 
 
-def bench_cli(repeats: int = 3) -> None:
+def bench_cli(controller: str | None, repeats: int = 3) -> None:
     """``qrbp simulate --profile hover --json`` as a user runs it (one process per run)."""
     rt, walls, procs = [], [], []
+    extra = ["--controller", controller] if controller else []
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = subprocess.run(
-            [sys.executable, "-m", "qrbp", "simulate", "--profile", "hover", "--json"],
+            [sys.executable, "-m", "qrbp", "simulate", "--profile", "hover", "--json", *extra],
             capture_output=True,
             text=True,
             check=True,
@@ -54,8 +58,9 @@ def bench_cli(repeats: int = 3) -> None:
         s = json.loads(out.stdout)
         rt.append(s["sim_s"] / s["wall_s"])
         walls.append(s["wall_s"])
+    label = " ".join(["qrbp simulate --profile hover", *extra])
     print(
-        f"qrbp simulate --profile hover: sim 14.0 s, loop wall {np.median(walls):.3f} s -> "
+        f"{label}: sim 14.0 s, loop wall {np.median(walls):.3f} s -> "
         f"real-time factor {np.median(rt):.1f} x (median of {repeats}; "
         f"whole process incl. start-up {np.median(procs):.2f} s -> {14.0 / np.median(procs):.1f} x)"
     )
@@ -108,8 +113,9 @@ def main() -> None:
     )
     print(f"import + kernel load/compile: {time.perf_counter() - t0:.1f} s")
     bench_single_physics()
-    bench_loop_cpu()
-    bench_cli()
+    for controller in ("cascaded", None):  # the simulator's own controller, then the default
+        bench_loop_cpu(controller)
+        bench_cli(controller)
     bench_batch()
 
 

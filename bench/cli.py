@@ -290,16 +290,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
             arm = True  # the simulated stand: nothing spins
         else:
             from bench.clock import WallClock
-            from bench.devices.bus import open_bus
             from bench.devices.can_loadcell import CanLoadCells
             from flight.link import open_vehicle
 
             vehicle = open_vehicle(args.connect)
             vehicle.connect()
             clock = WallClock()
-            sensor = CanLoadCells(
-                rig, open_bus(args.can or rig.can.channel, rig.can.bitrate), clock
-            )
+            sensor = CanLoadCells(rig, None, clock, channel=args.can)
             operator = _ConsoleOperator()
             arm = args.arm
         recorder = _open_recorder(out, rig, plan, args)
@@ -573,9 +570,7 @@ def _cells_session(args: argparse.Namespace) -> tuple[Any, Any, Any]:
 
         args._sim_masses = masses
         return rig, sensor, cleanup
-    from bench.devices.bus import open_bus
-
-    sensor = CanLoadCells(rig, open_bus(args.can or rig.can.channel, rig.can.bitrate), WallClock())
+    sensor = CanLoadCells(rig, None, WallClock(), channel=args.can)
     return rig, sensor, sensor.close
 
 

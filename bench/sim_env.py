@@ -182,3 +182,36 @@ class StandServer:
     def close(self) -> None:
         self.stand.stop()
         self.can_server.close()
+
+
+def start_cli_cells(server: Any, can_url: str, seed: int = 0) -> Callable[[], None]:
+    """``qrbp sim --stand thrust --can socketcand:HOST:PORT[?rig=NAME]``: serve the simulated
+    cells of ``server``'s flight model over socketcand (port 0 picks a free one; the URL a bench
+    process connects to, ``socketcand:HOST:PORT/can0``, is printed on stderr). Returns the stop
+    function."""
+    import sys
+
+    from bench.rig import load_rig
+    from flight.errors import ConfigError
+
+    spec, _, query = can_url.partition("?")
+    rig_name = "sim-4cell"
+    for part in filter(None, query.split("&")):
+        key, _, value = part.partition("=")
+        if key != "rig" or not value:
+            raise ConfigError(f"--can {can_url}: unknown option {part!r}; expected rig=NAME")
+        rig_name = value
+    iface, _, rest = spec.partition(":")
+    if iface != "socketcand":
+        raise ConfigError(
+            f"--can {can_url}: a separate process can reach the simulated cells only over "
+            "socketcand (socketcand:HOST:PORT); python-can's virtual bus is in-process only"
+        )
+    host, _, port = rest.split("/")[0].rpartition(":")
+    try:
+        port_n = int(port)
+    except ValueError as err:
+        raise ConfigError(f"--can {can_url}: expected socketcand:HOST:PORT") from err
+    cells = StandServer(server, load_rig(rig_name), host or "127.0.0.1", port_n, seed)
+    print(f"qrbp sim: load cells of rig {rig_name} at {cells.url}", file=sys.stderr, flush=True)
+    return cells.close

@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import can
 
 from flight.errors import ConfigError, LinkError
@@ -44,6 +46,9 @@ def parse_channel(spec: str) -> tuple[str, dict[str, object]]:
 def open_bus(spec: str, bitrate: int = 1_000_000) -> can.BusABC:
     """Open the bus described by ``spec``; errors become :class:`LinkError` naming the spec."""
     iface, kwargs = parse_channel(spec)
+    if iface == "socketcand":
+        # python-can logs a warning for every frame split across TCP reads (harmless)
+        logging.getLogger("can.interfaces.socketcand.socketcand").setLevel(logging.ERROR)
     if iface in ("slcan", "pcan", "kvaser", "ixxat", "vector", "gs_usb"):
         kwargs["bitrate"] = bitrate
     try:

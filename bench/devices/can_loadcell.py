@@ -49,10 +49,17 @@ class CanLoadCells:
         Time base for staleness (simulated time under ``--fast``).
     """
 
-    def __init__(self, rig: Rig, bus: can.BusABC | None = None, clock: Clock | None = None):
+    def __init__(
+        self,
+        rig: Rig,
+        bus: can.BusABC | None = None,
+        clock: Clock | None = None,
+        channel: str | None = None,
+    ):
         self._rig = rig
         self._owns_bus = bus is None
-        self._bus = bus if bus is not None else open_bus(rig.can.channel, rig.can.bitrate)
+        self._channel = channel or rig.can.channel
+        self._bus = bus if bus is not None else open_bus(self._channel, rig.can.bitrate)
         self._clock = clock or WallClock()
         self._opened_s = self._clock.now()
         self._by_id = {c.can_id: _CellState(c) for c in rig.cells}
@@ -76,7 +83,7 @@ class CanLoadCells:
             try:
                 msg = self._bus.recv(timeout=0.0)
             except can.CanError as err:
-                raise SensorFault(f"CAN bus {self._rig.can.channel}: {err}") from err
+                raise SensorFault(f"CAN bus {self._channel}: {err}") from err
             if msg is None:
                 return out
             reading = self._accept(msg, now)

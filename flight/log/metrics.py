@@ -21,6 +21,7 @@ from flight.log.table import LogTable, mode_segments
 #: a gap is a step between samples larger than this many median steps (and > GAP_MIN_S)
 GAP_FACTOR = 5.0
 GAP_MIN_S = 0.05
+GAP_MIN_SAMPLES = 20
 
 
 def _aligned(
@@ -79,7 +80,7 @@ def topic_gaps(log: LogTable, limit: int = 10) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for name in log.topics:
         idx = log.topics[name].index.to_numpy(dtype=float)
-        if len(idx) < 3:
+        if len(idx) < GAP_MIN_SAMPLES:  # sporadic channels (events, mode changes) have no rate
             continue
         dt = np.diff(idx)
         med = float(np.median(dt))

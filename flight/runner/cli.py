@@ -70,6 +70,14 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="pace the loop by the simulated vehicle's answers instead of the wall clock "
         "(sim: adds lockstep=1&dt=1/RATE; a separate 'qrbp sim --lockstep' must use the same dt)",
     )
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run this process's threads under SCHED_FIFO (loop at N, 1..99; needs CAP_SYS_NICE): "
+        "keeps tick lateness low on a busy computer",
+    )
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.mcap", help="flight log")
     parser.add_argument(
         "--connect-timeout", type=float, default=10.0, metavar="S", help="link timeout"
@@ -88,7 +96,13 @@ def run(args: argparse.Namespace) -> int:
         recorder = _recorder(args.out, config, attachments)
         try:
             runner = ControllerRunner(
-                vehicle, controller, trajectory, recorder, rate_hz=args.rate, lockstep=args.lockstep
+                vehicle,
+                controller,
+                trajectory,
+                recorder,
+                rate_hz=args.rate,
+                lockstep=args.lockstep,
+                realtime_priority=args.realtime_priority,
             )
             runner.check()
             if not args.arm:
@@ -258,6 +272,7 @@ def _config(args: argparse.Namespace, url: str, traj_source: dict[str, Any]) -> 
         "gain_set": args.gain_set,
         "rate_hz": args.rate,
         "lockstep": bool(args.lockstep),
+        "realtime_priority": args.realtime_priority,
         "watchdog": dataclasses.asdict(WatchdogConfig()),
         "landing": dataclasses.asdict(LandingConfig()),
         "start": dataclasses.asdict(StartConfig()),

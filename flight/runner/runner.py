@@ -20,10 +20,12 @@ from __future__ import annotations
 import contextlib
 import enum
 import os
+import sys
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -533,20 +535,39 @@ class ControllerRunner:
         self._done.set()
 
     def _enter_realtime(self) -> Callable[[], None]:
-        """SCHED_FIFO for the calling (loop) thread if asked; returns how to undo it."""
+        """SCHED_FIFO for this process's threads if asked; returns how to undo it.
+
+        All threads, not only the loop: the loop needs the GIL, and a normal-priority thread
+        holding it (the telemetry receiver) would otherwise be preempted by other processes while
+        the loop waits (priority inversion). The loop thread gets ``prio``, the others
+        ``prio - 1``; the GIL switch interval drops to 0.5 ms so a busy thread hands it over fast.
+        Every thread sleeps most of the time, so this cannot starve the machine.
+        """
         prio = self.realtime_priority
         if prio is None or not hasattr(os, "sched_setscheduler"):
             return lambda: None
+        me = threading.get_native_id()
+        tids = (
+            [int(t) for t in os.listdir("/proc/self/task")]
+            if os.path.isdir("/proc/self/task")
+            else [me]
+        )
+        before: list[tuple[int, int, Any]] = []
         try:
-            before = os.sched_getscheduler(0), os.sched_getparam(0)
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(prio)))
+            for tid in tids:
+                before.append((tid, os.sched_getscheduler(tid), os.sched_getparam(tid)))
+                level = int(prio) if tid == me else max(1, int(prio) - 1)
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(level))
         except (PermissionError, OSError) as err:
             self._log.event(0.0, "warning", f"real-time priority {prio} refused: {err}")
+            _restore_sched(before)
             return lambda: None
+        interval = sys.getswitchinterval()
+        sys.setswitchinterval(min(interval, 0.0005))
 
         def restore() -> None:
-            with contextlib.suppress(OSError):
-                os.sched_setscheduler(0, before[0], before[1])
+            sys.setswitchinterval(interval)
+            _restore_sched(before)
 
         return restore
 
@@ -833,3 +854,9 @@ class ControllerRunner:
                 with self._lock:
                     if cb in self._subscribers:
                         self._subscribers.remove(cb)
+
+
+def _restore_sched(before: list[tuple[int, int, Any]]) -> None:
+    for tid, policy, param in before:
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(tid, policy, param)

@@ -31,6 +31,7 @@ __all__ = [
     "quat_conjugate",
     "quat_j_to_p",
     "quat_multiply",
+    "estimate_from_wire",
     "quat_p_to_j",
     "quat_to_euler",
     "quat_to_rotation",
@@ -78,8 +79,35 @@ def quat_j_to_p(q_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def quat_p_to_j(q_p_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Body (J) attitude from the attitude of frame P."""
-    return rotation_to_quat(quat_to_rotation(q_p_wxyz) @ C_P_FROM_J)
+    """Body (J) attitude from the attitude of frame P (inverse of :func:`quat_j_to_p`)."""
+    return quat_multiply(np.asarray(q_p_wxyz, dtype=float), quat_conjugate(_Q_P_FROM_J))
+
+
+def estimate_from_wire(
+    t_s: float,
+    pos_ned_m: NDArray[np.float64],
+    q_p_wxyz: NDArray[np.float64],
+    vel_body_p_m_s: NDArray[np.float64],
+    omega_p_rad_s: NDArray[np.float64],
+) -> StateEstimate:
+    """The :class:`StateEstimate` (frame J) of an ODOMETRY as a Pixhawk sends it (frame P).
+
+    The Pixhawk is mounted as a multicopter's in hover (frame P, thesis Fig. 4.3), so PX4 reports
+    attitude, body velocity and rates in P; ``flight.types`` uses the body frame J. Both backends
+    convert here, at the IO edge, so the simulated and the real vehicle look the same.
+    """
+    q_p = np.asarray(q_p_wxyz, dtype=float)
+    v_ned = np.asarray(vel_body_p_m_s, dtype=float)
+    if np.all(np.isfinite(q_p)):
+        v_ned = quat_to_rotation(q_p) @ v_ned
+    w = np.asarray(omega_p_rad_s, dtype=float)
+    return StateEstimate(
+        t_s,
+        np.asarray(pos_ned_m, dtype=float),
+        v_ned,
+        quat_p_to_j(q_p),
+        np.array([-w[2], w[1], w[0]]),  # C_P_FROM_J.T @ omega_P
+    )
 
 
 @dataclass(frozen=True, slots=True)

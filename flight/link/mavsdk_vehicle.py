@@ -32,12 +32,12 @@ import numpy as np
 from flight.errors import ConfigError, LinkError, LinkTimeout, SafetyError
 from flight.link import px4
 from flight.link.errors import CommandDenied
-from flight.link.geo import PX4_SITL_HOME, GeoOrigin, quat_to_rotation
+from flight.link.geo import PX4_SITL_HOME, GeoOrigin, estimate_from_wire
 from flight.link.mission_items import WireItem, from_wire, to_wire
 from flight.link.telemetry_common import Subscribers
 from flight.link.urls import LinkUrl, parse_url
 from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry
-from flight.types import ActuatorInputs, StateEstimate
+from flight.types import ActuatorInputs
 
 T = TypeVar("T")
 
@@ -263,19 +263,13 @@ class MavsdkVehicle:
             self._last_heartbeat_s = time.monotonic()
 
     def _on_odometry(self, odo: Any) -> None:
-        q = np.array([odo.q.w, odo.q.x, odo.q.y, odo.q.z], dtype=float)
-        v = np.array([odo.velocity_body.x_m_s, odo.velocity_body.y_m_s, odo.velocity_body.z_m_s])
-        if np.all(np.isfinite(q)):
-            v = quat_to_rotation(q) @ v  # ODOMETRY's child frame is body FRD
         w = odo.angular_velocity_body
-        est = StateEstimate(
-            t_s=odo.time_usec * 1e-6,
-            pos_ned_m=np.array(
-                [odo.position_body.x_m, odo.position_body.y_m, odo.position_body.z_m], dtype=float
-            ),
-            vel_ned_m_s=v,
-            q_wxyz=q,
-            omega_frd_rad_s=np.array([w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s], dtype=float),
+        est = estimate_from_wire(  # PX4 reports frame P; convert to J at this edge
+            odo.time_usec * 1e-6,
+            np.array([odo.position_body.x_m, odo.position_body.y_m, odo.position_body.z_m]),
+            np.array([odo.q.w, odo.q.x, odo.q.y, odo.q.z], dtype=float),
+            np.array([odo.velocity_body.x_m_s, odo.velocity_body.y_m_s, odo.velocity_body.z_m_s]),
+            np.array([w.roll_rad_s, w.pitch_rad_s, w.yaw_rad_s], dtype=float),
         )
         now = time.monotonic()
         with self._lock:

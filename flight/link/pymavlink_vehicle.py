@@ -1,7 +1,7 @@
 """``PymavlinkVehicle``: the :class:`~flight.link.vehicle.Vehicle` protocol over a raw MAVLink link.
 
 A receive thread parses everything into the latest state (heartbeat, SYS_STATUS, battery, ODOMETRY
--> :class:`Telemetry`) and hands replies to whoever waits for them; a heartbeat thread sends our
+-> :class:`Telemetry`, converted from the Pixhawk's frame P to frame J at this edge) and hands replies to whoever waits for them; a heartbeat thread sends our
 GCS heartbeat at 1 Hz. Requests are synchronous with bounded retries. The telemetry sample is built
 from ODOMETRY alone (position, attitude, body velocity and rates of one instant), its ``est.t_s`` is
 the vehicle's timestamp and ``received_monotonic_s`` our receive time.
@@ -24,13 +24,13 @@ from pymavlink.dialects.v20 import common as mavlink2
 from flight.errors import ConfigError, LinkError, LinkTimeout, SafetyError
 from flight.link import px4
 from flight.link.errors import CommandDenied
-from flight.link.geo import PX4_SITL_HOME, GeoOrigin, quat_to_rotation
+from flight.link.geo import PX4_SITL_HOME, GeoOrigin, estimate_from_wire, quat_to_rotation
 from flight.link.link import Link, open_link
 from flight.link.mission_items import WireItem, from_wire, to_wire
 from flight.link.telemetry_common import Subscribers, sensors_ok_from_sys_status
 from flight.link.urls import LinkUrl
 from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry
-from flight.types import ActuatorInputs, StateEstimate
+from flight.types import ActuatorInputs
 
 COMMAND_RETRY_S = 0.5
 """Resend an unanswered command after this long (as MAVSDK: 0.5 s, same command, confirmation +1)."""
@@ -245,16 +245,15 @@ class PymavlinkVehicle:
                 self._seq_window.popleft()
 
     def _on_odometry(self, msg: Any) -> None:
-        q = np.array(msg.q, dtype=float)
         v = np.array([msg.vx, msg.vy, msg.vz], dtype=float)
-        if msg.child_frame_id == mavlink2.MAV_FRAME_BODY_FRD and np.all(np.isfinite(q)):
-            v = quat_to_rotation(q) @ v
-        est = StateEstimate(
-            t_s=msg.time_usec * 1e-6,
-            pos_ned_m=np.array([msg.x, msg.y, msg.z], dtype=float),
-            vel_ned_m_s=v,
-            q_wxyz=q,
-            omega_frd_rad_s=np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float),
+        if msg.child_frame_id != mavlink2.MAV_FRAME_BODY_FRD:  # velocity given in NED
+            v = quat_to_rotation(np.array(msg.q, dtype=float)).T @ v
+        est = estimate_from_wire(
+            msg.time_usec * 1e-6,
+            np.array([msg.x, msg.y, msg.z], dtype=float),
+            np.array(msg.q, dtype=float),
+            v,
+            np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float),
         )
         with self._lock:
             tel = Telemetry(est, time.monotonic(), self._armed, self._mode)

@@ -5,6 +5,11 @@ GLOBAL_POSITION_INT, attitude <- ATTITUDE(_QUATERNION), battery <- BATTERY_STATU
 SYS_STATUS (``is_armable`` <- PREARM bit 28), landed state <- EXTENDED_SYS_STATE, odometry / IMU /
 actuator outputs <- ODOMETRY / HIGHRES_IMU / ACTUATOR_OUTPUT_STATUS. All timestamps are the
 simulated clock (``time_boot_ms`` / ``time_usec`` since the simulated boot).
+
+Frames (documented decision): attitude, body velocity, rates and IMU are those of the Pixhawk's
+frame P, as a real PX4 mounted per thesis Fig. 4.3 reports them (level in hover, so ATTITUDE's
+Euler angles are regular and a ground station shows a hovering vehicle level). The client
+backends turn them into frame J (:func:`flight.link.geo.estimate_from_wire`).
 """
 
 from __future__ import annotations
@@ -50,8 +55,8 @@ class Snapshot:
     """What the telemetry of one instant is made of."""
 
     t_s: float
-    est: StateEstimate
-    accel_frd_m_s2: NDArray[np.float64]  # specific force (what an accelerometer reads)
+    est: StateEstimate  # in frame P (see the module docstring)
+    accel_frd_m_s2: NDArray[np.float64]  # specific force in frame P (what the IMU reads)
     motor_outputs: NDArray[np.float64]  # 0..1 after the mixer
     battery_v: float
     battery_remaining: float  # 0..1

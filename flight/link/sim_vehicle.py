@@ -58,7 +58,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from flight.errors import ConfigError
 from flight.link import px4
 from flight.link import sim_telemetry as tm
-from flight.link.geo import PX4_SITL_HOME, GeoOrigin, quat_j_to_p, quat_to_rotation
+from flight.link.geo import PX4_SITL_HOME, GeoOrigin, quat_j_to_p, quat_to_rotation, to_p_frame
 from flight.link.link import Link, open_link
 from flight.link.sim_autopilot import (
     FORCE_MAGIC,
@@ -72,7 +72,6 @@ from flight.link.sim_control import GRAVITY_M_S2, PositionTarget
 from flight.link.sim_mission import MissionServer
 from flight.link.sim_params import ParamStore
 from flight.link.vehicle import FlightMode
-from flight.model.frames import C_P_FROM_J
 from flight.types import ActuatorInputs, StateEstimate
 
 DEFAULT_URLS = ("udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550")
@@ -417,8 +416,8 @@ class SimVehicleServer:
         acc_ned = (vel - self._prev_vel) / dt_s
         self._prev_vel = vel
         if np.all(np.isfinite(acc_ned)) and np.all(np.isfinite(est.q_wxyz)):
-            r = quat_to_rotation(est.q_wxyz)
-            self._accel_frd = r.T @ (acc_ned - np.array([0.0, 0.0, GRAVITY_M_S2]))
+            r_p = quat_to_rotation(quat_j_to_p(est.q_wxyz))  # the IMU sits in frame P
+            self._accel_frd = r_p.T @ (acc_ned - np.array([0.0, 0.0, GRAVITY_M_S2]))
         ap.check_timers(est, self._sim_t())
         self._flush_events()
         self._send_streams(self._state_streams, self._sim_t())
@@ -461,7 +460,7 @@ class SimVehicleServer:
         prearm_ok = ap.armed or not ap.prearm_failures(est, remaining, self._sim_t())
         return tm.Snapshot(
             t_s=float(est.t_s),
-            est=est,
+            est=to_p_frame(est),  # on the wire as a Pixhawk reports it
             accel_frd_m_s2=self._accel_frd,
             motor_outputs=outputs,
             battery_v=battery_v,
@@ -576,8 +575,8 @@ class SimVehicleServer:
         values = np.concatenate([rates, [thrust], q if q is not None else []])
         if not np.all(np.isfinite(values)) or (q is not None and np.linalg.norm(q) < 0.5):
             return
-        q_p = None if q is None else quat_j_to_p(q / np.linalg.norm(q))
-        self.autopilot.offboard_setpoint(AttitudeSetpoint(q_p, C_P_FROM_J @ rates, thrust))
+        q_p = None if q is None else q / np.linalg.norm(q)  # PX4: attitude and rates of frame P
+        self.autopilot.offboard_setpoint(AttitudeSetpoint(q_p, rates, thrust))
         self._after_setpoint()
 
     def _on_position_target(self, link: Link, msg: Any) -> None:

@@ -437,10 +437,10 @@ def test_attitude_target_with_thrust_climbs_level() -> None:
     sim = StandInSimulator(physics_hz=250.0)
     with SimVehicleServer(sim, ["udpin:127.0.0.1:0"], speed=2.0) as srv:
         c = RawClient(srv.ports[0])
-        q_hover_j = [float(x) for x in (0.70710678, 0.0, 0.70710678, 0.0)]  # nose up = level P
+        level_p = [1.0, 0.0, 0.0, 0.0]  # PX4 attitude targets are in frame P: level = hover
 
         def setpoint() -> None:
-            c.send(c.mav.set_attitude_target_encode(0, 1, 1, 0b111, q_hover_j, 0, 0, 0, 0.6))
+            c.send(c.mav.set_attitude_target_encode(0, 1, 1, 0b111, level_p, 0, 0, 0, 0.6))
 
         _offboard_with(c, setpoint, 0.8)
         assert sim.pos[2] < -0.3  # climbed

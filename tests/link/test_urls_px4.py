@@ -114,3 +114,30 @@ def test_mission_items_round_trip_within_a_centimetre() -> None:
         assert abs(a.east_m - b.east_m) < 0.01
         assert a.down_m == pytest.approx(b.down_m)
         assert a.hold_s == b.hold_s
+
+
+@given(
+    st.floats(-3.0, 3.0), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1),
+    st.lists(st.floats(-5, 5), min_size=6, max_size=6),
+)  # fmt: skip
+def test_frame_p_on_the_wire_round_trips_to_frame_j(
+    roll: float, pitch: float, yaw: float, vw: list[float]
+) -> None:
+    from flight.link.geo import estimate_from_wire, quat_to_rotation, to_p_frame
+    from flight.types import StateEstimate
+
+    q = euler_to_quat(roll, pitch, yaw)
+    est = StateEstimate(0.5, np.zeros(3), np.array(vw[:3]), q, np.array(vw[3:]))
+    wire = to_p_frame(est)  # what the simulated Pixhawk sends
+    v_body_p = quat_to_rotation(wire.q_wxyz).T @ wire.vel_ned_m_s
+    back = estimate_from_wire(0.5, wire.pos_ned_m, wire.q_wxyz, v_body_p, wire.omega_frd_rad_s)
+    assert np.allclose(quat_to_rotation(back.q_wxyz), quat_to_rotation(q), atol=1e-9)
+    assert np.allclose(back.vel_ned_m_s, est.vel_ned_m_s, atol=1e-9)
+    assert np.allclose(back.omega_frd_rad_s, est.omega_frd_rad_s, atol=1e-9)
+
+
+def test_hover_is_level_in_frame_p() -> None:
+    from flight.link.geo import quat_j_to_p
+    from flight.model.frames import hover_quat
+
+    assert np.allclose(quat_j_to_p(hover_quat()), [1.0, 0.0, 0.0, 0.0])

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 # ---- state layout
 X_POS = 0
@@ -475,12 +475,12 @@ def _pendulum_velocity(p, x, rot) -> None:
         x[X_VEL + k] = rot[k, 0] * c0 + rot[k, 1] * c1 + rot[k, 2] * c2
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def rk4_batch(
     p, x, u_cmd, rotor_pos, spins, strips, strip_rotor, cl_tab, cd_tab, a0, da, feet, dt, n_steps
 ) -> None:
-    """``rk4_steps`` for N vehicles: p (N, NP), x (N, NX), u_cmd (N, 4)."""
-    for v in range(x.shape[0]):
+    """``rk4_steps`` for N vehicles in parallel threads: p (N, NP), x (N, NX), u_cmd (N, 4)."""
+    for v in prange(x.shape[0]):
         rk4_steps(
             p[v],
             x[v],
@@ -626,3 +626,12 @@ def mix(p, ms, alloc, u_grids, m_grids, u_in, commands, thrust, flags) -> None:
             commands[i] = c0 + c1 * t4 + c2 * t4 * t4
         else:
             commands[i] = idle
+
+
+@njit(cache=True)
+def mix_batch(p, ms, alloc, u_grids, m_grids, u_in, commands) -> None:
+    """``mix`` for N vehicles (rows of p, u_in, commands); saturation flags are not kept."""
+    thrust = np.empty(4)
+    flags = np.empty(2)
+    for v in range(u_in.shape[0]):
+        mix(p[v], ms, alloc, u_grids, m_grids, u_in[v], commands[v], thrust, flags)

@@ -19,14 +19,14 @@ class CompiledMixer:
         self.reference = PixhawkMixer(params)
         ref = self.reference
         self._p = packed
-        self._ms = np.zeros(k.NM)
-        self._ms[k.M_LINEAR] = 1.0 if ref.channels[0].linear else 0.0
-        self._ms[k.M_SLOPE : k.M_SLOPE + 3] = [c.slope for c in ref.channels]
-        self._ms[k.M_TMAX] = ref.t_max
-        self._ms[k.M_BOOST] = YAW_THRUST_BOOST
-        self._alloc = np.ascontiguousarray(ref.a)
-        self._u_grids = np.ascontiguousarray(np.stack([c.u_grid for c in ref.channels]))
-        self._m_grids = np.ascontiguousarray(np.stack([c.m_grid for c in ref.channels]))
+        self.ms = np.zeros(k.NM)
+        self.ms[k.M_LINEAR] = 1.0 if ref.channels[0].linear else 0.0
+        self.ms[k.M_SLOPE : k.M_SLOPE + 3] = [c.slope for c in ref.channels]
+        self.ms[k.M_TMAX] = ref.t_max
+        self.ms[k.M_BOOST] = YAW_THRUST_BOOST
+        self.alloc = np.ascontiguousarray(ref.a)
+        self.u_grids = np.ascontiguousarray(np.stack([c.u_grid for c in ref.channels]))
+        self.m_grids = np.ascontiguousarray(np.stack([c.m_grid for c in ref.channels]))
         self._u = np.zeros(4)
         self._flags = np.zeros(2)
 
@@ -37,10 +37,10 @@ class CompiledMixer:
         thrust = np.empty(4)
         k.mix(
             self._p,
-            self._ms,
-            self._alloc,
-            self._u_grids,
-            self._m_grids,
+            self.ms,
+            self.alloc,
+            self.u_grids,
+            self.m_grids,
             u,
             commands,
             thrust,

@@ -355,7 +355,8 @@ class BatchSimulator:
         self._geometry = build_geometry(base)
         self._kargs = self._geometry.kernel_args()
         self._p = np.stack([pack_params(v, stand) for v in self.vehicles])
-        self._mixers = [CompiledMixer(v, self._p[i]) for i, v in enumerate(self.vehicles)]
+        # the mixer depends on geometry and rotor maps only (shared), not on the scale factors
+        self._mixers = [CompiledMixer(base, self._p[0])]
         self._x = np.stack([initial_state(v) for v in self.vehicles])
         self._u = np.zeros((n, 4))
         self._steps = 0
@@ -369,13 +370,16 @@ class BatchSimulator:
         return self._steps * self.dt_s
 
     def step(self, inputs: Array | list[ActuatorInputs], duration_s: float) -> None:
-        rows = [
-            i if isinstance(i, ActuatorInputs) else ActuatorInputs(*map(float, i)) for i in inputs
-        ]
-        if len(rows) != self.n:
-            raise ValueError(f"expected {self.n} inputs, got {len(rows)}")
-        for v, (mixer, u) in enumerate(zip(self._mixers, rows)):
-            self._u[v] = mixer.mix(u if u.is_finite() else ActuatorInputs.zero()).commands
+        """Mix (N, 4) inputs U1..U4 (or N ActuatorInputs) and integrate ``duration_s``."""
+        if isinstance(inputs, np.ndarray):
+            u = np.array(inputs, dtype=float)
+        else:
+            u = np.array([[i.u1, i.u2, i.u3, i.u4] for i in inputs], dtype=float)
+        if u.shape != (self.n, 4):
+            raise ValueError(f"expected inputs of shape ({self.n}, 4), got {u.shape}")
+        u[~np.isfinite(u).all(axis=1)] = 0.0  # PX4 refuses non-finite inputs: motors stop
+        m = self._mixers[0]
+        k.mix_batch(self._p, m.ms, m.alloc, m.u_grids, m.m_grids, u, self._u)  # type: ignore[call-arg]
         n = round(duration_s * self.physics_hz)
         k.rk4_batch(  # type: ignore[call-arg]
             self._p, self._x, self._u, *self._kargs, self._geometry.feet, self.dt_s, n

@@ -152,3 +152,29 @@ def test_battery_sags_under_load_and_discharges() -> None:
     for s in (full, empty):
         s.step(ActuatorInputs(0.5, 0.0, 0.0, 0.0), 0.3)
     assert full.rotor_thrust_n().sum() > 1.05 * empty.rotor_thrust_n().sum()
+
+
+def test_wing_forces_lift_up_and_drag_back_in_biplane_mode() -> None:
+    """Nose level facing north at 12 m/s, sinking 1 m/s (alpha ~ +4.8 deg), rotors off."""
+    dt = 0.001
+    accel = {}
+    for scale in (0.0, 1.0):
+        sim = Simulator(aero_scale=scale)
+        v0 = np.array([12.0, 0.0, 1.0])
+        sim.set_state(
+            pos_ned_m=np.array([0.0, 0.0, -30.0]), vel_ned_m_s=v0, q_wxyz=np.array([1.0, 0, 0, 0])
+        )
+        sim.step(OFF, dt)
+        accel[scale] = (sim.truth().vel_ned_m_s - v0) / dt
+    a_aero = accel[1.0] - accel[0.0]
+    p = load_vehicle()
+    q_dyn_area = 0.5 * p.aero.air_density_kg_m3 * 145.0 * p.wings.area_m2
+    force = a_aero * p.mass_kg
+    v_hat = np.array([12.0, 0.0, 1.0]) / np.hypot(12.0, 1.0)
+    lift_hat = np.array([1.0, 0.0, -12.0]) / np.hypot(12.0, 1.0)  # normal to v, upwards
+    drag = -force @ v_hat
+    lift = force @ lift_hat
+    # cl(4.8 deg) ~ 0.21 with the finite-AR biplane slope; drag positive and much smaller
+    assert lift == pytest.approx(0.21 * q_dyn_area, rel=0.25)
+    assert 0.0 < drag < 0.3 * lift
+    assert abs(force[1]) < 1e-9

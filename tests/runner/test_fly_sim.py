@@ -34,6 +34,8 @@ pytestmark = pytest.mark.slow
 
 # Overruns are not the subject here (the watchdog's own tests are); a loaded CI machine must not
 # turn these into overrun aborts. Stale / invalid / jump limits stay at their defaults.
+# MODEL's baseline: the subject is the runner's path, not a controller still being tuned.
+CONTROLLER = "baseline"
 TOLERANT = WatchdogConfig(overrun_periods=10.0, overrun_abort_count=50, hang_abort_s=1.0)
 
 
@@ -63,7 +65,7 @@ def make_runner(vehicle, hold_s=6.0, **kw):
     kw.setdefault("watchdog", TOLERANT)
     return ControllerRunner(
         vehicle,
-        build_controller(None, "hover", 100.0),
+        build_controller(CONTROLLER, "hover", 100.0),
         traj,
         landing=LandingConfig(ramp_s=0.5),
         start=StartConfig(preroll_s=0.3),
@@ -119,11 +121,11 @@ def test_hover_lockstep_matches_simulate(capsys):
     """
     from flight.simulate import run_simulation
 
-    code = qrbp_main(["fly", "--arm", "--lockstep", "--json"])
-    out = capsys.readouterr().out
-    assert code == 0, out
-    fly = json.loads(out)
-    sim = run_simulation("hover").summary()
+    code = qrbp_main(["fly", "--arm", "--lockstep", "--json", "--controller", CONTROLLER])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err[-2000:]
+    fly = json.loads(captured.out)
+    sim = run_simulation("hover", controller=CONTROLLER).summary()
     assert fly["status"] == "completed" and sim["status"] == "completed"
     assert fly["disarmed"] and fly["outputs_zeroed"]
     for axis in "xyz":
@@ -132,14 +134,17 @@ def test_hover_lockstep_matches_simulate(capsys):
     assert math.dist(list(fly["final_pos_m"].values()), [0, 0, 0]) < 0.05
     assert abs(fly["max_abs_pitch_deg"] - sim["max_abs_pitch_deg"]) < 2.0
     assert sim["sim_s"] <= fly["sim_s"] <= sim["sim_s"] + 1.05
-    assert set(sim) >= {"sim_s", "wall_s", "status", "rms_m", "max_abs_pitch_deg", "final_pos_m"}
-    assert set(fly) >= {k for k in sim if k not in ("reason", "profile", "controller", "stand",
-                                                   "seed", "rms_deg", "realtime_factor")}  # fmt: skip
+    keys = {"sim_s", "wall_s", "status", "rms_m", "max_abs_pitch_deg", "final_pos_m",
+            "controller_tick_us"}  # fmt: skip
+    assert keys <= set(sim) and keys <= set(fly)
+    assert set(fly["rms_m"]) == set(sim["rms_m"]) and set(fly["final_pos_m"]) == set(
+        sim["final_pos_m"]
+    )
 
 
 def test_fly_refuses_to_arm_without_arm(server, capsys):
     url = f"udpout:127.0.0.1:{server.ports[0]}"
-    code = qrbp_main(["fly", "--connect", url])
+    code = qrbp_main(["fly", "--connect", url, "--controller", CONTROLLER])
     err = capsys.readouterr().err
     assert code == 2
     assert "refusing to arm without --arm" in err and "--arm" in err

@@ -360,6 +360,8 @@ class StandRunner:
             for _ in range(3):
                 self._u = self._target = ActuatorInputs.zero()
                 self.vehicle.send_actuator_controls(self._u)
+            if self.recorder is not None:
+                self.recorder.write("/command", self.clock.now() - self._t0, {"u": [0.0] * 4})
             if self._fault_t is not None and self._zero_latency_s is None:
                 self._zero_latency_s = max(self.clock.now() - self._fault_t, 0.0)
         if self._armed:

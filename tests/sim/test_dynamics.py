@@ -178,3 +178,20 @@ def test_wing_forces_lift_up_and_drag_back_in_biplane_mode() -> None:
     assert lift == pytest.approx(0.21 * q_dyn_area, rel=0.25)
     assert 0.0 < drag < 0.3 * lift
     assert abs(force[1]) < 1e-9
+
+
+def test_propeller_slipstream_loads_the_blown_strips() -> None:
+    """In hover the wash (momentum theory, ~2 v_i ~ 20 m/s) drags the blown wing strips back."""
+    from dataclasses import replace
+
+    p = load_vehicle()
+    still = replace(p, aero=replace(p.aero, slipstream_factor=0.0))
+    accel = []
+    for params in (p, still):
+        sim = Simulator(params)
+        sim.set_state(pos_ned_m=np.array([0.0, 0.0, -5.0]), rotor_thrust_n=np.full(4, 6.0))
+        v0 = sim.truth().vel_ned_m_s
+        sim.set_motor_commands(np.full(4, 0.5), 0.001)
+        accel.append((sim.truth().vel_ned_m_s - v0)[2] / 0.001)
+    download_n = (accel[0] - accel[1]) * p.mass_kg  # > 0: less net lift with the wash
+    assert 0.05 < download_n < 0.05 * 24.0  # present, but a few per cent of the thrust at most

@@ -110,7 +110,7 @@ def finish(runner, timeout_s=20.0):
 
 
 # ------------------------------------------------------------------------------ hover vs simulate
-def test_hover_lockstep_matches_simulate(capsys):
+def test_hover_lockstep_matches_simulate(capsys, tmp_path):
     """`qrbp fly --lockstep` over MAVLink flies the hover profile like `qrbp simulate`.
 
     Stated tolerance: each RMS position error within 0.02 m of the numerical simulation's and
@@ -121,7 +121,9 @@ def test_hover_lockstep_matches_simulate(capsys):
     """
     from flight.simulate import run_simulation
 
-    code = qrbp_main(["fly", "--arm", "--lockstep", "--json", "--controller", CONTROLLER])
+    log = tmp_path / "hover.mcap"
+    argv = ["fly", "--arm", "--lockstep", "--json", "--controller", CONTROLLER, "--out", str(log)]
+    code = qrbp_main(argv)
     captured = capsys.readouterr()
     assert code == 0, captured.err[-2000:]
     fly = json.loads(captured.out)

@@ -204,12 +204,9 @@ def run_compare(args: argparse.Namespace) -> int:
     a, b = read_log(args.a), read_log(args.b)
     result = compare(a, b)
     if args.out is not None:
-        from flight.log.plots import render_html, render_png
+        from flight.log.plots import write_figure
 
-        suffix = args.out.suffix.lower()
-        if suffix not in (".png", ".html"):
-            raise QrbpError(f"--out {args.out}: expected a .png or .html file name")
-        (render_png if suffix == ".png" else render_html)(overlay_figure(a, b), args.out)
+        write_figure(overlay_figure(a, b), args.out)
         result["plot"] = str(args.out)
     if args.json:
         _print_json(result)

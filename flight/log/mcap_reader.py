@@ -11,6 +11,13 @@ Two paths:
   chunk before the cut; :attr:`LogTable.recovery` says how many messages and bytes it recovered.
   Nothing recovered -> LogFormatError ("truncated beyond recovery").
 
+Decision (attitude of qrbp logs): ``/state.q_wxyz`` is the attitude of the body frame J (FRD, x
+along the nose), whose Euler angles are singular in hover (pitch +90 deg, tail-sitter). The
+normalized ``attitude`` and ``rates`` of qrbp logs are those of the Pixhawk frame P
+(``flight.model.frames.C_P_FROM_J``): the "quadcopter mode" angles, about 0 in hover, which are
+also what PX4 logs (the Pixhawk is mounted as a multicopter's) and what the laboratory's
+``Phi/Theta/Psi in Use`` show in hover; ``/reference.attitude_cmd_rad`` is read in the same frame.
+
 Decision: time index ``t_s`` is ``log_time / 1e9`` for qrbp files (the recorder writes time since
 the start of the run); for foreign files it is ``(log_time - first log_time) / 1e9`` because they
 usually carry Unix-epoch times.
@@ -52,6 +59,7 @@ from mcap.stream_reader import StreamReader
 from flight.errors import LogFormatError
 from flight.log.recorder import MCAP_PROFILE
 from flight.log.table import LazyTopics, LogTable, Recovery, euler_frame, first_present
+from flight.model.frames import C_P_FROM_J
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _WORKERS = min(4, os.cpu_count() or 1)
@@ -74,6 +82,21 @@ class _ChannelData:
         """All payloads, newline after each, and their sizes (for the general JSON path)."""
         parts = [_extract(records, offsets) for records, offsets in self.chunks]
         return b"".join(p[0] for p in parts), np.concatenate([p[1] for p in parts])
+
+
+def _in_parallel(work: Callable[[range], list[Any]], n: int) -> list[Any]:
+    """``work`` over ``range(n)`` split into one contiguous slice per worker thread, in order.
+
+    One task per worker (not per chunk): handing each small chunk to a thread costs more than
+    decompressing or parsing it when the machine is busy.
+    """
+    if n < 8 or _WORKERS == 1:
+        return work(range(n))
+    bounds = np.linspace(0, n, _WORKERS + 1).astype(int)
+    slices = [range(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+    with ThreadPoolExecutor(max_workers=_WORKERS) as pool:
+        parts = list(pool.map(work, slices))
+    return [x for part in parts for x in part]
 
 
 # -- chunk handling ------------------------------------------------------------------------------
@@ -180,8 +203,9 @@ def _read_indexed(path: Path, buf: memoryview, collector: _Collector) -> dict[st
         return _checked_records(compression, size, crc, data, where)
 
     # zstd and crc32 release the GIL: chunks decompress in parallel
-    with ThreadPoolExecutor(max_workers=_WORKERS) as pool:
-        unpacked = list(pool.map(unpack, summary.chunk_indexes))
+    unpacked = _in_parallel(
+        lambda ks: [unpack(summary.chunk_indexes[k]) for k in ks], len(summary.chunk_indexes)
+    )
     for index, records in zip(summary.chunk_indexes, unpacked):
         for channel_id, mi_offset in index.message_index_offsets.items():
             (n_bytes,) = struct.unpack_from("<I", buf, mi_offset + 1 + 8 + 2)
@@ -390,20 +414,22 @@ def _compiled_frame(data: _ChannelData, index: pd.Index) -> pd.DataFrame | None:
     layout = np.uint64(layout)  # numba hands a uint64 back as a Python int
     rows = np.concatenate(([0], np.cumsum([o.size for _r, o in data.chunks])))
 
-    def parse(k: int) -> bool:  # the kernel releases the GIL (nogil): chunks in parallel
-        records, offsets = data.chunks[k]
-        arr = np.frombuffer(records, dtype=np.uint8)
+    def parse(ks: range) -> list[bool]:  # the kernel releases the GIL (nogil)
         fixups = np.zeros((4096, 4), dtype=np.int64)
-        bad, nfix, _layout = parse_messages(
-            arr, offsets, len(names), out, int(rows[k]), fixups, layout
-        )
-        for r, c, a, b in fixups[:nfix]:  # numbers outside the exact fast paths
-            out[r, c] = float(arr[a:b].tobytes())
-        return bool(bad == -1)
+        done = []
+        for k in ks:
+            records, offsets = data.chunks[k]
+            arr = np.frombuffer(records, dtype=np.uint8)
+            bad, nfix, _l = parse_messages(
+                arr, offsets, len(names), out, int(rows[k]), fixups, layout
+            )
+            for r, c, a, b in fixups[:nfix]:  # numbers outside the exact fast paths
+                out[r, c] = float(arr[a:b].tobytes())
+            done.append(bool(bad == -1))
+        return done
 
-    with ThreadPoolExecutor(max_workers=_WORKERS) as pool:
-        if not all(pool.map(parse, range(len(data.chunks)))):
-            return None
+    if not all(_in_parallel(parse, len(data.chunks))):
+        return None
     frame = pd.DataFrame(out, index=index, columns=names)
     for name in bools:
         frame[name] = frame[name].astype(bool)
@@ -462,7 +488,6 @@ QRBP_CANDIDATES: dict[str, list[tuple[str, dict[str, str]]]] = {
     "attitude_sp": _candidates(
         ("/reference",), "attitude_cmd_rad", ("roll_rad", "pitch_rad", "yaw_rad")
     ),
-    "rates": _candidates(_STATE_TOPICS, "omega_frd_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
     "rates_sp": _candidates(("/reference",), "omega_cmd_rad_s", ("p_rad_s", "q_rad_s", "r_rad_s")),
     "position": _candidates(_STATE_TOPICS, "pos_ned_m", ("x_m", "y_m", "z_m")),
     "position_sp": _candidates(("/reference",), "pos_ned_m", ("x_m", "y_m", "z_m")),
@@ -504,7 +529,18 @@ def _qrbp_attitude(log: LogTable) -> pd.DataFrame | None:
     qcols = [f"q_wxyz[{i}]" for i in range(4)]
     if not all(c in state.columns for c in qcols):
         return None
-    return euler_frame(state.index, state[qcols].to_numpy())
+    return euler_frame(state.index, state[qcols].to_numpy(), C_P_FROM_J)
+
+
+def _qrbp_rates(log: LogTable) -> pd.DataFrame | None:
+    """Body rates in frame P (omega_P = C_P_FROM_J omega_J), matching the P-frame angles."""
+    topic = next((t for t in _STATE_TOPICS if t in log.topics), None)
+    cols = [f"omega_frd_rad_s[{i}]" for i in range(3)]
+    if topic is None or not all(c in log.topics[topic].columns for c in cols):
+        return None
+    state = log.topics[topic]
+    omega_p = state[cols].to_numpy(dtype=float) @ C_P_FROM_J.T
+    return pd.DataFrame(omega_p, index=state.index, columns=["p_rad_s", "q_rad_s", "r_rad_s"])
 
 
 def _qrbp_actuators(log: LogTable) -> pd.DataFrame | None:
@@ -578,6 +614,7 @@ def read_mcap(path: str | Path) -> LogTable:
         derived={
             **{g: _picker(g) for g in QRBP_CANDIDATES},
             "attitude": _qrbp_attitude,
+            "rates": _qrbp_rates,
             "actuators": _qrbp_actuators,
         }
         if is_qrbp

@@ -373,11 +373,22 @@ def render_html(fig: Figure, out: Path) -> None:
     tmp.replace(out)
 
 
-def plot(log: LogTable, preset: str, out: Path) -> Figure:
-    """Build ``preset`` and write ``out`` (.png or .html)."""
+def write_figure(fig: Figure, out: Path) -> None:
+    """Render ``fig`` to ``out`` (.png or .html, by the suffix); one-line QrbpError on failure."""
     suffix = out.suffix.lower()
     if suffix not in (".png", ".html"):
         raise QrbpError(f"--out {out}: expected a .png or .html file name")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        (render_png if suffix == ".png" else render_html)(fig, out)
+    except OSError as err:
+        raise QrbpError(f"--out {out}: cannot write the plot ({err.strerror or err})") from err
+
+
+def plot(log: LogTable, preset: str, out: Path) -> Figure:
+    """Build ``preset`` and write ``out`` (.png or .html)."""
+    if out.suffix.lower() not in (".png", ".html"):
+        raise QrbpError(f"--out {out}: expected a .png or .html file name")
     fig = build_figure(log, preset)
-    (render_png if suffix == ".png" else render_html)(fig, out)
+    write_figure(fig, out)
     return fig

@@ -208,10 +208,42 @@ def quat_to_euler_rad(q_wxyz: np.ndarray) -> np.ndarray:
     return np.column_stack([roll, pitch, yaw])
 
 
-def euler_frame(index: pd.Index, q_wxyz: np.ndarray) -> pd.DataFrame:
-    """DataFrame of roll/pitch/yaw (rad) from quaternions, on ``index``."""
-    eul = quat_to_euler_rad(np.asarray(q_wxyz, dtype=float))
+def euler_frame(
+    index: pd.Index, q_wxyz: np.ndarray, c_frame_from_body: np.ndarray | None = None
+) -> pd.DataFrame:
+    """DataFrame of ZYX roll/pitch/yaw (rad) from body->NED quaternions, on ``index``.
+
+    With ``c_frame_from_body`` (v_frame = C v_body) the angles are those of that frame instead
+    (R_frame = R_body C^T), e.g. the Pixhawk frame P of a tail-sitter.
+    """
+    q = np.asarray(q_wxyz, dtype=float)
+    if c_frame_from_body is None:
+        eul = quat_to_euler_rad(q)
+    else:
+        eul = rotations_to_euler_rad(quat_to_rotations(q) @ np.asarray(c_frame_from_body).T)
     return pd.DataFrame(eul, index=index, columns=list(NORMALIZED_COLUMNS["attitude"]))
+
+
+def quat_to_rotations(q_wxyz: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) body->NED rotation matrices of (n, 4) quaternions w, x, y, z (normalized)."""
+    q = q_wxyz / np.linalg.norm(q_wxyz, axis=1, keepdims=True)
+    w, x, y, z = (q[:, i] for i in range(4))
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+        ],
+        axis=1,
+    )
+
+
+def rotations_to_euler_rad(r: np.ndarray) -> np.ndarray:
+    """ZYX (roll, pitch, yaw) of (n, 3, 3) rotation matrices (eq. 3.62 convention)."""
+    pitch = np.arcsin(np.clip(-r[:, 2, 0], -1.0, 1.0))
+    roll = np.arctan2(r[:, 2, 1], r[:, 2, 2])
+    yaw = np.arctan2(r[:, 1, 0], r[:, 0, 0])
+    return np.column_stack([roll, pitch, yaw])
 
 
 def mode_segments(modes: pd.Series, end_s: float) -> list[tuple[float, float, str]]:

@@ -51,8 +51,8 @@ Array = NDArray[np.float64]
 
 SIM_CONTROLLER = "cascaded"
 """Name of the simulator's own plain controller (:mod:`flight.sim.baseline`)."""
-DEFAULT_CONTROLLER = SIM_CONTROLLER
-"""Controller used when none is named (CONTROL switches this to "mrac" when it is the default)."""
+DEFAULT_CONTROLLER = "mrac"
+"""Controller used when none is named: the thesis's MRAC of flight.control (CONTROL)."""
 
 DIVERGED_POS_M = 100.0
 DIVERGED_RATE_RAD_S = 60.0
@@ -217,9 +217,13 @@ def run_simulation(
     # the controller knows the nominal vehicle, not the scaled one
     nominal = _nominal(params)
     if isinstance(controller, str) or controller is None:
-        ctrl = resolve_controller(
-            controller, controller_rate_hz, nominal, **(controller_options or {})
-        )
+        options = dict(controller_options or {})
+        if (controller or DEFAULT_CONTROLLER) != SIM_CONTROLLER:
+            # CONTROL: each profile is flown with its gain set (forward -> forward, ...)
+            from flight.control.studies import gain_set_for_profile
+
+            options.setdefault("gain_set", gain_set_for_profile(name))
+        ctrl = resolve_controller(controller, controller_rate_hz, nominal, **options)
         ctrl_name = controller or DEFAULT_CONTROLLER
     else:
         ctrl = controller
@@ -246,6 +250,7 @@ def _fly(
     progress: Callable[[float, float], None] | None,
 ) -> SimResult:
     dt = 1.0 / rate_hz
+    extent_m = float(getattr(traj, "extent_m", 0.0))  # CONTROL: long profiles (transition)
     n_ticks = int(math.floor((traj.duration_s + extra_s) / dt + 1e-9)) + 1
     states: list[Array] = []
     rows: list[tuple[float, ...]] = []
@@ -289,7 +294,7 @@ def _fly(
         )
         modes.append(str(out.diagnostics.get("mode", "")) if out.diagnostics else "")
         contact = sim.ground_contact()
-        ended = _check(sim, x, t, contact, airborne)
+        ended = _check(sim, x, t, contact, airborne, extent_m)
         airborne = airborne or not contact
         if ended is not None:
             status, reason = ended
@@ -328,14 +333,15 @@ def _fly(
 
 
 def _check(
-    sim: Simulator, x: Array, t_s: float, contact: bool, airborne: bool
+    sim: Simulator, x: Array, t_s: float, contact: bool, airborne: bool, extent_m: float = 0.0
 ) -> tuple[SimStatus, str] | None:
     if not np.isfinite(x).all():
         return SimStatus.DIVERGED, f"state not finite at t = {t_s:.2f} s"
-    if math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > DIVERGED_POS_M:
+    limit_m = DIVERGED_POS_M + extent_m
+    if math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > limit_m:
         return (
             SimStatus.DIVERGED,
-            f"more than {DIVERGED_POS_M:.0f} m from the start at t = {t_s:.2f} s",
+            f"more than {limit_m:.0f} m from the start at t = {t_s:.2f} s",
         )
     if math.sqrt(x[X_W] ** 2 + x[X_W + 1] ** 2 + x[X_W + 2] ** 2) > DIVERGED_RATE_RAD_S:
         return (

@@ -12,6 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from flight.control.studies import (
+    DEFAULT_UNCERTAINTY,
+    Uncertainty,
+    monte_carlo,
+    sample_vehicles,
+)
 from flight.errors import ConfigError
 from flight.simulate import (
     DEFAULT_CONTROLLER,
@@ -30,6 +36,13 @@ examples:
   qrbp simulate --mass-scale 1.14 --seed 3        # 14 % heavier than the controller believes
   qrbp simulate --stand pendulum --controller mrac --profile pendulum-balance
   qrbp simulate --out run.mcap                    # MCAP log (Foxglove, qrbp log)
+  qrbp simulate --profile transition --plot tr.png  # Fig. 5.1-5.4-style plot of the states
+  qrbp simulate --monte-carlo 100 --json          # 100 uncertain vehicles: fraction stable, RMS
+  qrbp simulate --mass-scale 1 --inertia-scale 1 --aero-scale 1   # the controller's own model
+
+By default the simulated vehicle differs from the controller's model as the real one did (mass
+x1.15, inertia x1.3, wing forces x0.8, sensor noise and delay); each profile is flown with its
+gain set (forward -> forward, pendulum-* -> pendulum, transition -> transition, else hover).
 
 Positions are NED metres relative to the start point. Exit status: 0 when the flight completed,
 1 when it crashed or diverged, 2 on bad arguments.
@@ -52,9 +65,36 @@ def register(parser: argparse.ArgumentParser) -> None:
             f"mrac, baseline (LQR, no adaptation) (default: {DEFAULT_CONTROLLER})"
         ),
     )
-    parser.add_argument("--mass-scale", type=float, default=1.0, help="true mass / nominal")
-    parser.add_argument("--inertia-scale", type=float, default=1.0, help="true inertia / nominal")
-    parser.add_argument("--aero-scale", type=float, default=1.0, help="wing forces / nominal")
+    unc = DEFAULT_UNCERTAINTY
+    parser.add_argument(
+        "--mass-scale",
+        type=float,
+        default=unc.mass_scale,
+        help=f"true mass / controller's model (default {unc.mass_scale})",
+    )
+    parser.add_argument(
+        "--inertia-scale",
+        type=float,
+        default=unc.inertia_scale,
+        help=f"true inertia / controller's model (default {unc.inertia_scale})",
+    )
+    parser.add_argument(
+        "--aero-scale",
+        type=float,
+        default=unc.aero_scale,
+        help=f"wing forces / controller's model (default {unc.aero_scale})",
+    )
+    parser.add_argument(
+        "--monte-carlo",
+        type=int,
+        metavar="N",
+        default=None,
+        help="fly N vehicles sampled in mass x[1, 1.15], inertia x[0.7, 1.3], wing x[0.8, 1.2]; "
+        "report the fraction stable and the distribution of each RMS",
+    )
+    parser.add_argument(
+        "--plot", type=Path, metavar="FILE.png", help="write a Fig. 5.1-5.4-style PNG"
+    )
     parser.add_argument(
         "--rate", type=float, default=100.0, help="controller rate, Hz (default 100)"
     )
@@ -66,7 +106,52 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(func=run)
 
 
+def _run_monte_carlo(args: argparse.Namespace) -> int:
+    vehicles = sample_vehicles(args.monte_carlo, args.seed)
+    bar = None if args.json or not sys.stderr.isatty() else _Bar()
+
+    def fly(unc: Uncertainty, seed: int) -> dict:
+        result = run_simulation(
+            profile=args.profile,
+            controller=args.controller,
+            seed=seed,
+            stand=args.stand,
+            controller_rate_hz=args.rate,
+            physics_hz=args.physics_hz,
+            mass_scale=unc.mass_scale,
+            inertia_scale=unc.inertia_scale,
+            aero_scale=unc.aero_scale,
+        )
+        return result.summary()
+
+    try:
+        report = monte_carlo(
+            fly,
+            vehicles,
+            args.seed,
+            progress=(lambda i, n: bar.update(i, n)) if bar is not None else None,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    report.update(profile=args.profile, controller=args.controller, stand=args.stand)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(
+            f"{args.profile} with {args.controller}: {report['fraction_stable'] * 100:.1f} % of "
+            f"{report['n']} vehicles stable"
+        )
+        for axis, dist in report["rms_m"].items():
+            print(
+                f"  RMS {axis}: p50 {dist['p50']:.4f} m, p90 {dist['p90']:.4f}, max {dist['max']:.4f}"
+            )
+    return 0 if report["n_unstable"] == 0 else 1
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.monte_carlo is not None:
+        return _run_monte_carlo(args)
     out: Path | None = args.out
     if out is not None and out.suffix.lower() not in (".csv", ".mcap"):
         raise ConfigError(f"--out {out}: expected a .csv or .mcap file name")
@@ -92,7 +177,16 @@ def run(args: argparse.Namespace) -> int:
             write_csv(result, out)
         else:
             write_mcap(result, out)
+    if args.plot is not None:
+        from flight.control.plots import plot_result
+
+        plot_result(result, args.plot)
     summary = result.summary()
+    summary["uncertainty"] = {
+        "mass_scale": args.mass_scale,
+        "inertia_scale": args.inertia_scale,
+        "aero_scale": args.aero_scale,
+    }
     if args.json:
         print(json.dumps(summary))
     else:

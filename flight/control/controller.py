@@ -79,7 +79,7 @@ class ControllerParams:
     lat_p: Mat
     lat_gamma: Mat
     lat_theta_hat: Mat
-    """(3,) estimate of eq. 3.60's Theta (with the 1/2 of a dynamic pressure)."""
+    """(4,) estimate of eq. 3.60's Theta (with the 1/2 of a dynamic pressure), 0 for the bias."""
     dyn_b: Mat
     dyn_b_inv: Mat
     dyn_p: Mat
@@ -100,7 +100,7 @@ class ControllerState:
     lat_e_ref: Mat
     """(2,) reference model of the y-error (eq. 3.63 in error coordinates)."""
     lat_k: Mat
-    """(3, 1) K^ of eq. 3.68-3.69."""
+    """(4, 1) K^ of eq. 3.68-3.69 (3 drag terms + constant)."""
     rate_ref: Mat
     """(2,) [p_ref, r_ref] of eq. 3.83."""
     k_dyn: Mat
@@ -145,7 +145,9 @@ def design(
     dyn_p = common_lyapunov_p(  # eq. 3.88: one P_dyn for both modes
         [la.biplane.a_dyn_ref, la.quad.a_dyn_ref], np.diag(la.q_dyn_diag), "rate loop (eq. 3.88)"
     )
-    theta_hat = -0.5 * air_density_kg_m3 * wing_area_m2 * gains.model.lateral_cd  # eq. 3.60
+    theta_hat = np.append(  # eq. 3.60 (no estimate of the constant entry)
+        -0.5 * air_density_kg_m3 * wing_area_m2 * gains.model.lateral_cd, 0.0
+    )
     return ControllerParams(
         gains=gains,
         mass_kg=mass_kg,
@@ -160,7 +162,7 @@ def design(
         lat_a_ref=lat_a_ref,
         lat_b=np.array([[0.0], [1.0 / mass_kg]]),
         lat_p=lat_p,
-        lat_gamma=np.diag(la.gamma_lat),
+        lat_gamma=np.diag(np.append(la.gamma_lat, la.gamma_lat_bias)),
         lat_theta_hat=theta_hat,
         dyn_b=dyn_b,
         dyn_b_inv=np.asarray(np.linalg.inv(dyn_b), dtype=np.float64),
@@ -216,7 +218,7 @@ def initial_controller_state(
         longitudinal=initial_state(params.longitudinal, x_p),
         theta_cmd_rad=fr.theta_rad,
         lat_e_ref=np.array([fr.pos_err[1], fr.vel_err[1]]),
-        lat_k=np.zeros((3, 1)),
+        lat_k=np.zeros((4, 1)),
         rate_ref=rates,
         k_dyn=np.zeros((4, 2)),
         mode=ModeState(mode=mode),

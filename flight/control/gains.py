@@ -77,6 +77,8 @@ class LateralGains:
     """mode 2."""
     gamma_lat: Mat
     """(3,)."""
+    gamma_lat_bias: float
+    """rate of the constant entry added to eq. 3.61's regressor (DEFAULT, see lateral.py)."""
     gamma_dyn: Mat
     """(4,) p, r, rho_cmd_p, rho_cmd_r."""
     q_y_diag: Mat
@@ -278,6 +280,7 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
             "biplane",
             "quad",
             "gamma_lat",
+            "gamma_lat_bias",
             "gamma_dyn",
             "q_y_diag",
             "q_dyn_diag",
@@ -294,6 +297,7 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
         biplane=_rate_loop(la.table("biplane")),
         quad=_rate_loop(la.table("quad")),
         gamma_lat=_non_negative_array(la, "gamma_lat", 3),
+        gamma_lat_bias=la.number("gamma_lat_bias", 0.0),
         gamma_dyn=_non_negative_array(la, "gamma_dyn", 4),
         q_y_diag=la.array("q_y_diag", (2,), positive=True),
         q_dyn_diag=la.array("q_dyn_diag", (2,), positive=True),

@@ -29,9 +29,17 @@ Mat = NDArray[np.float64]
 
 
 def drag_regressor(r_heading_from_body: Mat, v_body_m_s: Mat) -> Mat:
-    """Eq. 3.61: ``||v|| [R_21 v_1, R_22 v_2, R_23 v_3]`` (row 2 = the lateral axis)."""
+    """Eq. 3.61 plus a constant: ``[||v|| R_21 v_1, ||v|| R_22 v_2, ||v|| R_23 v_3, 1]``.
+
+    Decision: the constant 4th entry lets the y MRAC trim a constant lateral force, which the
+    drag regressor cannot represent and the thesis's y loop (no integral) leaves as a steady
+    offset; in simulation the offsets of the fitted moment maps (eq. 4.4-4.6 constants) tilt the
+    hovering vehicle by a fraction of a degree, i.e. about 1 cm of steady y error without it.
+    """
     speed = float(np.linalg.norm(v_body_m_s))
-    return speed * r_heading_from_body[1, :] * v_body_m_s
+    out = np.ones(4)
+    out[:3] = speed * r_heading_from_body[1, :] * v_body_m_s
+    return out
 
 
 def b_kin_inverse(mode: int, theta_trim_rad: float) -> Mat:

@@ -9,7 +9,8 @@ Figures (all over real UDP on 127.0.0.1, the real flight model ``flight.sim.Simu
 
 - telemetry throughput: messages per second a raw pymavlink client receives at the default stream
   rates, and with every state stream asked for at 1 kHz (state streams go out at most once per
-  4 ms physics step, so 7 streams top out near 1750 msg/s);
+  4 ms physics step, so 7 streams top out near 1750 msg/s), and the CPU the simulated vehicle
+  (physics at 1 kHz, telemetry, this client) uses in real time;
 - Vehicle sample rate: ODOMETRY samples per second delivered by each backend (pymavlink, MAVSDK)
   at the 100 Hz the backends ask for;
 - command-to-effect latency: SET_ACTUATOR_CONTROL_TARGET sent -> first ACTUATOR_OUTPUT_STATUS whose
@@ -78,7 +79,9 @@ def telemetry_throughput(duration_s: float) -> dict[str, Any]:
     try:
         link = _client(server)
         _count(link, 0.5)  # warm-up (the model's kernels load on first use)
+        cpu0, wall0 = time.process_time(), time.monotonic()
         default = _count(link, duration_s)
+        cpu_fraction = (time.process_time() - cpu0) / (time.monotonic() - wall0)
         for mid in STATE_IDS:
             _command(link, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, mid, 1000)  # 1 kHz asked
         _count(link, 0.5)
@@ -89,6 +92,7 @@ def telemetry_throughput(duration_s: float) -> dict[str, Any]:
     return {
         "default_msg_per_s": sum(default.values()) / duration_s,
         "default_by_type_per_s": {k: v / duration_s for k, v in sorted(default.items())},
+        "default_cpu_fraction_of_a_core": cpu_fraction,
         "all_state_streams_1khz_msg_per_s": sum(flooded.values()) / duration_s,
         "server_overruns": server.overruns,
     }
@@ -178,7 +182,10 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(result))
         return 0
     tel = result["telemetry"]
-    print(f"telemetry, default streams      : {tel['default_msg_per_s']:8.0f} msg/s")
+    print(
+        f"telemetry, default streams      : {tel['default_msg_per_s']:8.0f} msg/s "
+        f"(vehicle + client: {tel['default_cpu_fraction_of_a_core']:.0%} of a core)"
+    )
     print(f"telemetry, state streams at 1kHz: {tel['all_state_streams_1khz_msg_per_s']:8.0f} msg/s")
     for key, value in result["vehicle_samples"].items():
         print(f"{key:32s}: {value:8.1f} /s (100 Hz asked)")

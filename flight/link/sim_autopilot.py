@@ -177,9 +177,7 @@ class Autopilot:
             return False
         return self._stream_clock() - times[-2] <= 1.0 / STREAM_MIN_HZ
 
-    def prearm_failures(
-        self, est: StateEstimate, battery_remaining: float, now_s: float
-    ) -> list[str]:
+    def prearm_failures(self, est: StateEstimate, battery_remaining: float) -> list[str]:
         failures = []
         if not battery_remaining >= self.params.get_float("BAT_LOW_THR"):
             failures.append(f"battery low ({battery_remaining:.0%})")
@@ -203,7 +201,7 @@ class Autopilot:
     def arm(self, est: StateEstimate, battery_remaining: float, now_s: float, force: bool):
         if self.armed:
             return ACCEPTED  # idempotent: a retried command must not fail
-        failures = [] if force else self.prearm_failures(est, battery_remaining, now_s)
+        failures = [] if force else self.prearm_failures(est, battery_remaining)
         if failures:
             return _denied("Arming denied: " + "; ".join(failures))
         self.armed = True

@@ -457,7 +457,7 @@ class SimVehicleServer:
         cell_v = battery_v / max(n_cells, 1)
         remaining = min(max((cell_v - CELL_EMPTY_V) / (CELL_FULL_V - CELL_EMPTY_V), 0.0), 1.0)
         ap = self.autopilot
-        prearm_ok = ap.armed or not ap.prearm_failures(est, remaining, self._sim_t())
+        prearm_ok = ap.armed or not ap.prearm_failures(est, remaining)
         return tm.Snapshot(
             t_s=float(est.t_s),
             est=to_p_frame(est),  # on the wire as a Pixhawk reports it

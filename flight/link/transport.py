@@ -264,6 +264,7 @@ class SerialPort:
 
         self.errors = 0
         self.description = f"{device}:{baud}"
+        self._failures: tuple[type[Exception], ...] = (serial.SerialException, OSError)
         try:
             self._port = serial.Serial(device, baud, timeout=0)
         except (serial.SerialException, OSError, ValueError) as err:
@@ -272,7 +273,7 @@ class SerialPort:
     def send(self, data: bytes) -> None:
         try:
             self._port.write(data)
-        except Exception:  # noqa: BLE001 - pyserial raises several unrelated types here
+        except self._failures:  # unplugged: counted; the heartbeat age tells the vehicle layer
             self.errors += 1
 
     def recv(self, timeout_s: float) -> list[Chunk]:
@@ -282,7 +283,7 @@ class SerialPort:
             if not first:
                 return []
             rest = self._port.read(self._port.in_waiting) if self._port.in_waiting else b""
-        except Exception:  # noqa: BLE001 - see send()
+        except self._failures:
             self.errors += 1
             time.sleep(timeout_s)
             return []

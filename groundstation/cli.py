@@ -101,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
             record_dir=args.record_dir,
             record=not args.no_record,
             rate_hz=args.rate_hz,
+            controller=args.controller,
+            gain_set=args.gain_set if args.controller == "mrac" else "default",
         )
     )
     server = None

@@ -89,6 +89,7 @@ class ClientUi:
             self.control.update()
             self.trajectories.refresh()
             self.scene.update_slow()
+            self.logs.refresh_recorded()
 
 
 def _build_logs_panel(ctx: ClientContext) -> Any:

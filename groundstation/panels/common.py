@@ -41,7 +41,8 @@ class ClientContext:
                 self.station.session.require(self.client_id, action)
             fn()
         except QrbpError as err:
-            self.notify(Notice(Level.ERROR, f"{action}: refused", str(err), 0.0, self.client_id))
+            # through the notification centre: this browser sees it, the history keeps it
+            self.station.notices.error(f"{action}: refused", str(err), client_id=self.client_id)
             return False
         return True
 

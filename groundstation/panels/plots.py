@@ -49,35 +49,101 @@ def plot_data(
     return series.t_s, meas * scale, cmd * scale
 
 
+def y_range(*arrays: np.ndarray) -> tuple[float, float]:
+    """A padded y range over the finite values, rounded out to a 1-2-5 grid.
+
+    The range is given to uPlot explicitly: its autoscale turns NaN (which marks "nothing
+    commanded") into an empty chart. Rounding makes the range change rarely.
+    """
+    finite = np.concatenate([a[np.isfinite(a)] for a in arrays])
+    if finite.size == 0:
+        return (-1.0, 1.0)
+    lo, hi = float(finite.min()), float(finite.max())
+    span = max(hi - lo, 0.1 * max(abs(lo), abs(hi)), 0.2)
+    raw = span / 4
+    mag = 10.0 ** math.floor(math.log10(raw))
+    step = next(m * mag for m in (1.0, 2.0, 5.0, 10.0) if m * mag >= raw)
+    return (
+        math.floor((lo - 0.05 * span) / step) * step,
+        math.ceil((hi + 0.05 * span) / step) * step,
+    )
+
+
+def needs_new_range(current: tuple[float, float], wanted: tuple[float, float]) -> bool:
+    """Rebuild only when the data leaves the range or fills under a quarter of it."""
+    outside = wanted[0] < current[0] or wanted[1] > current[1]
+    too_wide = (wanted[1] - wanted[0]) < 0.25 * (current[1] - current[0])
+    return outside or too_wide
+
+
+SERIES = (
+    {"label": "t (s)"},
+    {"label": "measured", "stroke": "black", "width": 1.5},
+    {"label": "commanded", "stroke": "red", "width": 1.5},
+)
+
+
+class Chart:
+    """One uPlot chart; rebuilt (same place) when its y range must change, since changing
+    ``scales`` of a live viser uPlot breaks its x axis (viser 1.1)."""
+
+    def __init__(
+        self,
+        ctx: ClientContext,
+        container: Any,
+        channel: str,
+        label: str,
+        scale: float,
+        order: float,
+        data: Any,
+    ) -> None:
+        self.ctx, self.container, self.channel, self.label = ctx, container, channel, label
+        self.scale, self.order = scale, order
+        self.range = y_range(data[1], data[2])
+        self.handle = self._add(data)
+
+    def _add(self, data: Any) -> Any:
+        with self.container:
+            return self.ctx.client.gui.add_uplot(
+                data=data,
+                series=SERIES,
+                title=self.label,
+                scales={"x": {"time": False}, "y": {"auto": False, "range": list(self.range)}},
+                legend={"show": True},
+                height=170,
+                order=self.order,
+            )
+
+    def update(self, series: PlotSeries) -> None:
+        data = plot_data(series, self.channel, self.scale)
+        wanted = y_range(data[1], data[2])
+        if needs_new_range(self.range, wanted):
+            self.range = wanted
+            self.handle.remove()
+            self.handle = self._add(data)
+        else:
+            self.handle.data = data
+
+
 class PlotsPanel:
     def __init__(self, ctx: ClientContext, max_points: int = 200) -> None:
         self.ctx = ctx
         self.max_points = max_points
         gui = ctx.client.gui
         self.panel = gui.add_panel()
-        self.charts: list[tuple[str, float, Any]] = []
+        self.charts: list[Chart] = []
         self._revision = -1
         series = ctx.station.history.series(30.0, max_points)
         for i, (tab_label, charts) in enumerate(LAYOUT):
-            with self.panel.add_tab(tab_label):
+            tab = self.panel.add_tab(tab_label)
+            with tab:
                 if i == 0:
                     self.window = gui.add_dropdown(
-                        "Window", list(WINDOWS), initial_value="last 30 s"
+                        "Window", list(WINDOWS), initial_value="last 30 s", order=0
                     )
-                for channel, label, scale in charts:
-                    handle = gui.add_uplot(
-                        data=plot_data(series, channel, scale),
-                        series=(
-                            {"label": "t (s)"},
-                            {"label": "measured", "stroke": "black", "width": 1.5},
-                            {"label": "commanded", "stroke": "red", "width": 1.5},
-                        ),
-                        title=label,
-                        scales={"x": {"time": False}},
-                        legend={"show": True},
-                        height=170,
-                    )
-                    self.charts.append((channel, scale, handle))
+            for k, (channel, label, scale) in enumerate(charts):
+                data = plot_data(series, channel, scale)
+                self.charts.append(Chart(ctx, tab, channel, label, scale, float(k + 1), data))
         self.panel.dock_right()
         self.panel.set_width(460)
         self.window.on_update(lambda _: self.update(force=True))
@@ -89,5 +155,5 @@ class PlotsPanel:
         self._revision = history.revision
         series = history.series(WINDOWS[self.window.value], self.max_points)
         with self.ctx.client.atomic():
-            for channel, scale, handle in self.charts:
-                handle.data = plot_data(series, channel, scale)
+            for chart in self.charts:
+                chart.update(series)

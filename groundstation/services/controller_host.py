@@ -158,7 +158,9 @@ class ControllerHost:
             f"{'' if c.adaptation else ' (adaptation off)'} for "
             f"{entry.name if entry else '(none)'}"
             f"{' — ' + entry.summary if entry else ''}; "
-            f"recording {'on' if self.recording.enabled else 'off'}."
+            f"recording {'on' if self.recording.enabled else 'off'}. "
+            "Press Start soon after arming: like PX4, the vehicle disarms itself when armed "
+            "on the ground without taking off."
         )
         return ArmCheck(not problems, tuple(problems), summary)
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from groundstation.services.connection import VehicleConnection
-from groundstation.services.controller_host import ControllerHost
+from groundstation.services.controller_host import ControllerChoice, ControllerHost
 from groundstation.services.errors import ActionRefused
 from groundstation.services.notifications import NotificationCenter
 from groundstation.services.recording import RecordingControl
@@ -26,6 +26,8 @@ class StationConfig:
     record_dir: Path = Path("flights")
     record: bool = True
     rate_hz: float = 100.0
+    controller: str = "mrac"
+    gain_set: str = "hover"
 
 
 class Station:
@@ -47,6 +49,7 @@ class Station:
             self.recording,
             rate_hz=config.rate_hz,
         )
+        self.host.choose(ControllerChoice(config.controller, config.gain_set))
 
     def open_vehicle(self) -> None:
         """Connect as configured (simulated by default)."""

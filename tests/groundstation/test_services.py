@@ -222,3 +222,22 @@ def test_recording_switch_and_file(tmp_path: Path) -> None:
     assert [
         (c.topic, json.loads(m.data)["pos_ned_m"]) for _, c, m in msgs if c.topic == "/state"
     ] == [("/state", [0.0, 0.0, -1.0])]
+
+
+# ------------------------------------------------------------------------------ logs overlay
+
+
+def test_overlay_keeps_both_series_vertices_on_one_axis() -> None:
+    from groundstation.panels.logs import overlay_arrays
+    from groundstation.services.log_library import SeriesData
+
+    a = SeriesData(
+        "a", "/state", "z", np.array([0.0, 1.0, 2.0]), np.array([0.0, 5.0, 0.0]), "minmax", 3
+    )
+    b = SeriesData(
+        "b", "/state", "z", np.array([0.5, 1.5, 3.0]), np.array([1.0, -4.0, 1.0]), "minmax", 3
+    )
+    t, ya, yb = overlay_arrays(a, b)
+    np.testing.assert_array_equal(t, [0.0, 0.5, 1.0, 1.5, 2.0, 3.0])
+    assert np.nanmax(ya) == 5.0 and np.nanmin(yb) == -4.0  # peaks of both survive the merge
+    assert np.isnan(ya[-1]) and np.isnan(yb[0])  # outside its own span: no value

@@ -1,0 +1,128 @@
+"""End to end in headless Chromium with the embedded simulated vehicle: fly hover, emergency stop."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from gcs_helpers import wait_until
+
+from groundstation.panels.app import GcsServer
+from groundstation.services.station import Station, StationConfig
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
+PLOT_CLIP = {"x": 830, "y": 330, "width": 440, "height": 220}  # the z chart (Fig. 5.1 middle)
+
+
+@pytest.fixture(scope="module")
+def gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
+    station = Station(
+        StationConfig(
+            record_dir=tmp_path_factory.mktemp("flights"), controller="baseline", gain_set="default"
+        )
+    )
+    station.open_vehicle()
+    server = GcsServer(station, port=0)
+    try:
+        yield server
+    finally:
+        server.close()
+        station.close()
+
+
+@pytest.fixture(scope="module")
+def page(browser: Any, gcs: GcsServer) -> Iterator[Any]:
+    p = browser.new_page(viewport={"width": 1280, "height": 800})
+    p.set_default_timeout(60_000)
+    p.goto(gcs.url)
+    p.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
+    p.get_by_role("button", name="Take control").click()
+    p.get_by_text("You hold control.").wait_for()
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+def gray(png: bytes) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("L"), dtype=float)
+
+
+def select_short_hover(page: Any, gcs: GcsServer) -> None:
+    page.get_by_role("tab", name="Trajectory").click()
+    page.get_by_label("hold_s").fill("1")
+    page.get_by_label("hold_s").press("Enter")
+    wait_until(lambda: page.get_by_label("hold_s").input_value() == "1", 10, "hold_s = 1")
+    n = len(gcs.station.store.entries())
+    page.get_by_role("button", name="Add profile").click()
+    wait_until(lambda: len(gcs.station.store.entries()) == n + 1, 15, "the profile")
+    page.get_by_role("button", name="Use for flight").click()
+    wait_until(lambda: gcs.station.store.selected is not None, 15, "the selection")
+    assert gcs.station.store.selected.params["hold_s"] == 1.0
+
+
+def arm_and_start(page: Any, gcs: GcsServer) -> None:
+    page.get_by_role("tab", name="Control").click()
+    page.get_by_role("button", name="Arm…").click()
+    page.get_by_text("Arm the vehicle?").wait_for()
+    problems = page.get_by_text("Cannot arm:")
+    assert problems.count() == 0, problems.first.inner_text()
+    page.get_by_role("button", name="Confirm: ARM").click()
+    wait_until(
+        lambda: gcs.station.connection.health().armed,
+        20,
+        lambda: (
+            f"the vehicle to arm; notices: {[(n.title, n.body) for n in gcs.station.notices.recent(3)]}"
+        ),
+    )
+    page.get_by_role("button", name="Start").click()
+    wait_until(lambda: gcs.station.host.status().state == "RUNNING", 20, "the runner to fly")
+
+
+def test_hover_flown_while_the_plots_update(page: Any, gcs: GcsServer, tmp_path: Path) -> None:
+    select_short_hover(page, gcs)
+    before = gray(page.screenshot(clip=PLOT_CLIP))
+    arm_and_start(page, gcs)
+    wait_until(lambda: gcs.station.connection.latest().est.pos_ned_m[2] < -0.5, 20, "the climb")
+    during = page.screenshot(clip=PLOT_CLIP)
+    (tmp_path / "plots_during.png").write_bytes(during)
+    # the z chart changed while flying (the climb is drawn)
+    assert np.mean(np.abs(gray(during) - before)) > 1.0
+    wait_until(
+        lambda: gcs.station.host.status().state in ("DISARMED", "ABORTED"), 40, "the landing"
+    )
+    assert gcs.station.host.status().state == "DISARMED", gcs.station.host.status().reason
+    page.get_by_text("Run: DISARMED").wait_for()
+    assert not gcs.station.connection.health().armed
+    series = gcs.station.history.series(None, 5000)
+    meas_z, cmd_z = series.channel("z")
+    assert np.nanmin(cmd_z) == pytest.approx(-1.0, abs=0.02) and meas_z.min() < -0.8
+
+
+def test_emergency_stop_disarms(page: Any, gcs: GcsServer) -> None:
+    select_short_hover(page, gcs)
+    arm_and_start(page, gcs)
+    wait_until(lambda: gcs.station.connection.latest().est.pos_ned_m[2] < -0.2, 20, "lift-off")
+    page.get_by_role("button", name="EMERGENCY STOP").click()
+    wait_until(lambda: not gcs.station.connection.health().armed, 10, "the vehicle to disarm")
+    wait_until(lambda: gcs.station.host.status().state == "ABORTED", 10, "the runner to abort")
+    page.get_by_text("Run: ABORTED").wait_for()
+    page.get_by_text("vehicle force-disarmed").first.wait_for()
+
+
+def test_logs_panel_opens_the_recorded_flight(page: Any, gcs: GcsServer) -> None:
+    wait_until(lambda: gcs.station.recording.last_path, 20, "a recorded flight")
+    page.get_by_role("tab", name="Logs").click()
+    page.get_by_role("button", name="Open recorded flight").click()
+    page.get_by_text("mcap,").first.wait_for()  # "<file>: mcap, N s"
+    page.get_by_role("button", name="Whole log").click()
+    page.get_by_text("samples in the window").wait_for()
+    text = page.get_by_text("samples in the window").inner_text()
+    assert "peaks kept" in text

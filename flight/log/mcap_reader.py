@@ -470,6 +470,17 @@ def _loader(data: _ChannelData, t0_ns: int, fast: bool) -> Callable[[], pd.DataF
     return lambda: _channel_frame(data, t0_ns, fast)
 
 
+def _times_loader(data: _ChannelData, t0_ns: int) -> Callable[[], np.ndarray]:
+    """Message times from the message indexes, sorted as the decoded frame is."""
+
+    def times() -> np.ndarray:
+        if not data.times:
+            return np.zeros(0)
+        return np.sort((np.concatenate(data.times).astype(np.int64) - t0_ns) / 1e9, kind="stable")
+
+    return times
+
+
 # -- qrbp mapping ------------------------------------------------------------------------------
 def _vec(topic: str, field_name: str, names: tuple[str, ...]) -> dict[str, tuple[str, str]]:
     return {n: (topic, f"{field_name}[{i}]") for i, n in enumerate(names)}
@@ -593,9 +604,11 @@ def read_mcap(path: str | Path) -> LogTable:
     all_times = [t[0] for c in collector.channels.values() for t in c.times if len(t)]
     t0_ns = 0 if is_qrbp or not all_times else int(min(all_times))
     loaders: dict[str, Callable[[], pd.DataFrame]] = {}
+    time_loaders: dict[str, Callable[[], np.ndarray]] = {}
     for cid, data in collector.channels.items():
         name = data.topic if data.topic not in loaders else f"{data.topic}#{cid}"
         loaders[name] = _loader(data, t0_ns, is_qrbp)
+        time_loaders[name] = _times_loader(data, t0_ns)
     metadata = {
         "mcap": {"profile": info["profile"], "library": info["library"]},
         **{name: _decode_meta(m) for name, m in info["meta"].items()},
@@ -611,6 +624,7 @@ def read_mcap(path: str | Path) -> LogTable:
         topics=LazyTopics(loaders),
         metadata=metadata,
         recovery=recovery,
+        time_loaders=time_loaders,
         derived={
             **{g: _picker(g) for g in QRBP_CANDIDATES},
             "attitude": _qrbp_attitude,

@@ -69,7 +69,7 @@ def topic_rates_hz(log: LogTable) -> dict[str, float]:
     """Mean sample rate of each topic with at least two samples."""
     out = {}
     for name in log.topics:
-        idx = log.topics[name].index.to_numpy(dtype=float)
+        idx = log.times_s(name)
         if len(idx) >= 2 and idx[-1] > idx[0]:
             out[name] = float((len(idx) - 1) / (idx[-1] - idx[0]))
     return out
@@ -79,7 +79,7 @@ def topic_gaps(log: LogTable, limit: int = 10) -> dict[str, dict[str, Any]]:
     """Steps longer than GAP_FACTOR median steps: count, longest and the first ``limit``."""
     out: dict[str, dict[str, Any]] = {}
     for name in log.topics:
-        idx = log.topics[name].index.to_numpy(dtype=float)
+        idx = log.times_s(name)
         if len(idx) < GAP_MIN_SAMPLES:  # sporadic channels (events, mode changes) have no rate
             continue
         dt = np.diff(idx)
@@ -109,7 +109,7 @@ def modes(log: LogTable) -> list[dict[str, Any]]:
 
 def summary(log: LogTable) -> dict[str, Any]:
     """Everything ``qrbp log info`` prints (one JSON-able dict)."""
-    counts = {name: int(len(log.topics[name])) for name in log.topics}
+    counts = {name: int(len(log.times_s(name))) for name in log.topics}
     t0, t1 = log.time_span_s()
     info: dict[str, Any] = {
         "file": str(log.path),

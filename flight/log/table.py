@@ -72,6 +72,10 @@ class LazyTopics(Mapping[str, pd.DataFrame]):
     def __iter__(self) -> Iterator[str]:
         return iter(self._loaders)
 
+    def loaded(self, key: str) -> bool:
+        """True once ``key`` has been decoded."""
+        return key in self._cache
+
     def __len__(self) -> int:
         return len(self._loaders)
 
@@ -131,6 +135,7 @@ class LogTable:
     recovery: Recovery = Recovery(True, 0, 0, 0)
     duration_override_s: float | None = None
     derived: dict[str, Callable[[LogTable], pd.DataFrame | None]] = field(default_factory=dict)
+    time_loaders: Mapping[str, Callable[[], np.ndarray]] = field(default_factory=dict)
     _norm_cache: dict[str, pd.DataFrame] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -138,11 +143,20 @@ class LogTable:
         """Topic names in recording order."""
         return list(self.topics)
 
+    def times_s(self, topic: str) -> np.ndarray:
+        """Sample times of ``topic`` without decoding its payloads when the format allows."""
+        loader = self.time_loaders.get(topic)
+        if loader is not None and (
+            not isinstance(self.topics, LazyTopics) or not self.topics.loaded(topic)
+        ):
+            return loader()
+        return self.topics[topic].index.to_numpy(dtype=float)
+
     def time_span_s(self) -> tuple[float, float]:
         """(first, last) sample time over all non-empty topics."""
         starts, ends = [], []
         for name in self.topics:
-            idx = self.topics[name].index
+            idx = self.times_s(name)
             if len(idx):
                 starts.append(float(idx[0]))
                 ends.append(float(idx[-1]))

@@ -82,6 +82,10 @@ def _frame(data: Any, start_us: int) -> Callable[[], pd.DataFrame]:
     return build
 
 
+def _times(data: Any, start_us: int) -> Callable[[], np.ndarray]:
+    return lambda: (np.asarray(data.data["timestamp"], dtype=np.int64) - start_us) / 1e6
+
+
 def _columns(prefix: str, names: tuple[str, ...], fmt: str = "{p}[{i}]") -> dict[str, str]:
     return {n: fmt.format(p=prefix, i=i) for i, n in enumerate(names)}
 
@@ -221,6 +225,7 @@ def read_ulog(path: str | Path) -> LogTable:
         metadata=metadata,
         normalized_map=normalized_map,
         duration_override_s=(int(ulog.last_timestamp) - start) / 1e6,
+        time_loaders={name: _times(d, start) for name, d in datasets.items()},
         derived={
             "attitude": _attitude,
             "attitude_sp": _attitude_sp,

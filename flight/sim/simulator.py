@@ -114,7 +114,20 @@ class Simulator:
     params
         Vehicle parameters (default ``load_vehicle()``).
     stand
-        "free", "thrust" (clamped), "gimbal-long", "gimbal-rollyaw", "pendulum", "pendulum-wood".
+        - "free": free flight; the vehicle starts standing nose up on its trailing edges (ground
+          contact: spring-damper with Coulomb friction at the 8 wing-tip corners);
+        - "thrust": clamped on the thrust/torque stand, no motion; ``load_cells()`` reads each
+          rotor's thrust and reaction torque (Ch. 4.2);
+        - "gimbal-long": isolated controller stand, longitudinal configuration: fixed at the
+          centre of mass, rotation about body y (pitch) only (Ch. 4.3.2, Fig. 4.6);
+        - "gimbal-rollyaw": the roll-yaw configuration: rotations about body x and z only, pitch
+          locked in hover (Fig. 4.7);
+        - "pendulum": inverted pendulum, steel stand: a tie-rod-end pivot 0.2 m below the centre
+          of mass (along -x body) is fixed, all three rotations free, light joint friction
+          (Ch. 4.3.3);
+        - "pendulum-wood": the first wooden pendulum: same pivot, heavy joint friction (viscous
+          0.08 N m s/rad + Coulomb 0.25 N m), which is why its attitude gains had to be ~4x the
+          flight gains (see ``flight.sim.packing.STAND_JOINTS``).
     seed
         Seeds the sensor noise; same seed, same result.
     physics_hz

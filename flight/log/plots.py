@@ -8,7 +8,9 @@ decimated to the figure width (peaks kept), so one-hour logs plot quickly.
   (y, roll, yaw, roll rate p, yaw rate r); measured black, commanded red. For PX4 ULog the
   ``flight`` preset is a Flight Review-like default set instead (altitude, roll/pitch/yaw and their
   rates vs setpoints, local position and velocity vs setpoints, actuator outputs, battery), every
-  panel shaded by flight mode and hatched during VTOL transitions / fixed-wing.
+  panel shaded by flight mode and hatched during VTOL transitions / fixed-wing; plus manual control
+  inputs, vibration metrics, GPS accuracy and CPU/RAM when logged. Not drawn (yet): FFT and
+  spectrogram of actuator controls and gyro.
 * ``attitude``: roll/pitch/yaw and p/q/r, measured vs commanded.
 * ``bench``: every numeric column of the ``/bench/*`` and ``/fixture/*`` channels (one panel per
   column, at most 16), plus actuators and battery when present.
@@ -133,8 +135,44 @@ def _flight_review(log: LogTable) -> Figure:
             bat, "current_a", "current", "#ff7f0e"
         )
         panels.append(Panel("battery", "V / A", tuple(series)))
+    panels.extend(_raw_panels(log, _REVIEW_RAW))
     shading = tuple((m["start_s"], m["end_s"], m["value"], m["kind"]) for m in modes(log))
     return Figure(f"{log.path.name}: flight review", tuple(p for p in panels if p), 2, shading)
+
+
+#: Flight Review panels taken straight from PX4 topics: (title, unit, topic, column candidates)
+_REVIEW_RAW: tuple[tuple[str, str, str, tuple[str, ...]], ...] = (
+    (
+        "manual control inputs",
+        "-1..1",
+        "manual_control_setpoint",
+        ("roll", "pitch", "yaw", "throttle", "x", "y", "z", "r"),
+    ),
+    (
+        "vibration metrics",
+        "",
+        "vehicle_imu_status",
+        ("accel_vibration_metric", "gyro_vibration_metric"),
+    ),
+    ("GPS accuracy", "m", "vehicle_gps_position", ("eph", "epv")),
+    ("CPU and RAM", "fraction", "cpuload", ("load", "ram_usage")),
+)
+_PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
+
+
+def _raw_panels(
+    log: LogTable, specs: tuple[tuple[str, str, str, tuple[str, ...]], ...]
+) -> list[Panel]:
+    panels = []
+    for title, unit, topic, candidates in specs:
+        if topic not in log.topics:
+            continue
+        frame = log.topics[topic]
+        cols = [c for c in candidates if c in frame.columns][:4]
+        series = [s for i, c in enumerate(cols) for s in _series(frame, c, c, _PALETTE[i])]
+        if series:
+            panels.append(Panel(title, unit, tuple(series)))
+    return panels
 
 
 def _attitude(log: LogTable) -> Figure:

@@ -9,6 +9,10 @@ File layout
   Foxglove, ``mcap`` CLI and the npm ``@mcap/core`` reader open them. Field types: numbers
   (``number``, NaN/inf stored as ``null``), booleans, strings, lists of numbers. Every message
   also carries ``t_s`` (the run's time in seconds) so plots in other tools show it directly.
+* **Same fields, same order**: write every record of a channel with the fields of its first
+  record in the same order (as a record built by the same code does). The reader then parses
+  numeric channels with a compiled exact parser; records of another layout are still read, with
+  the slower general JSON path for that channel.
 * **Poses** use Foxglove's well-known ``foxglove.PoseInFrame`` schema (JSON encoding with its JSON
   schema) on ``/pose`` by default; ``frame_id`` is ``"ned"`` (x north, y east, z down).
 * **Time**: ``log_time = publish_time = round(t_s * 1e9)`` nanoseconds since the start of the run

@@ -252,19 +252,35 @@ class ControllerRunner:
         with self._lock:
             return list(self._ticks if last_n is None else self._ticks[-last_n:])
 
-    def check(self) -> None:
+    def check(self, settle_s: float = 3.0) -> None:
         """IDLE -> CHECKED: the vehicle answers, is healthy, disarmed, and its telemetry is valid.
 
-        Raises :class:`SafetyError` naming the first failed check.
+        Right after connecting, health (SYS_STATUS) and telemetry may not have arrived yet, so the
+        checks are repeated for up to ``settle_s`` until they pass. Raises :class:`SafetyError`
+        naming every failed check.
         """
         with self._lock:
             self._require(RunnerState.CHECKED)
         # telemetry first: right after connecting the vehicle may still be starting up
         tel = self._vehicle.latest() or self._prime_telemetry()
+        deadline = self._clock() + settle_s
+        while True:
+            problems = self._preflight_problems(tel)
+            if not problems or self._clock() > deadline:
+                break
+            time.sleep(0.05)
+            tel = self._vehicle.latest() or tel
+        if problems:
+            raise SafetyError("pre-flight check failed: " + "; ".join(problems))
+        assert tel is not None
+        self._warm_up(tel.est)
+        self._set_state(RunnerState.CHECKED, "pre-flight checks passed")
+
+    def _preflight_problems(self, tel: Telemetry | None) -> list[str]:
         try:
             health = self._vehicle.health()
         except LinkError as err:
-            raise SafetyError(f"pre-flight check: vehicle link: {err}") from err
+            return [f"vehicle link: {err}"]
         problems = []
         if not (health.heartbeat_age_s < 3.0):
             problems.append(f"no heartbeat for {health.heartbeat_age_s:.1f} s")
@@ -280,11 +296,7 @@ class ControllerRunner:
             bad = invalid_reason(self.watchdog, tel.est)
             if bad:
                 problems.append(f"invalid telemetry: {bad}")
-        if problems:
-            raise SafetyError("pre-flight check failed: " + "; ".join(problems))
-        assert tel is not None
-        self._warm_up(tel.est)
-        self._set_state(RunnerState.CHECKED, "pre-flight checks passed")
+        return problems
 
     def _warm_up(self, est: StateEstimate) -> None:
         """One ``update`` before flight, then ``reset`` again at OFFBOARD start.

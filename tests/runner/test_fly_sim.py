@@ -144,6 +144,21 @@ def test_hover_lockstep_matches_simulate(capsys, tmp_path):
     )
 
 
+def test_mavsdk_backend_flies_a_csv_trajectory_in_lockstep(tmp_path, capsys):
+    """The real MAVSDK client as the link, a CSV trajectory in ENU (up is +z) as the reference."""
+    csv = tmp_path / "up.csv"
+    csv.write_text("# frame: ENU\nt_s,x_m,y_m,z_m\n0,0,0,0\n1.5,0,0,0.6\n3,0,0,0.6\n4.5,0,0,0\n")
+    argv = ["fly", "--arm", "--lockstep", "--json", "--backend", "mavsdk"]
+    code = qrbp_main([*argv, "--controller", CONTROLLER, "--trajectory", str(csv)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err[-2000:]
+    fly = json.loads(captured.out)
+    assert fly["status"] == "completed" and fly["disarmed"]
+    # ENU -> NED handled: the reference went up 0.6 m and was tracked (underground it could not be)
+    assert fly["rms_m"]["z"] < 0.1
+    assert 4.5 <= fly["sim_s"] <= 4.5 + 1.05
+
+
 def test_fly_refuses_to_arm_without_arm(server, capsys):
     url = f"udpout:127.0.0.1:{server.ports[0]}"
     code = qrbp_main(["fly", "--connect", url, "--controller", CONTROLLER])

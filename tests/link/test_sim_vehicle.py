@@ -176,13 +176,13 @@ def test_offboard_loss_failsafe_lands_and_disarms(
 ) -> None:
     _set_param(client, "COM_OF_LOSS_T", 0.3, px4.MAV_PARAM_TYPE_REAL32)
     _set_param(client, "COM_DISARM_LAND", 0.2, px4.MAV_PARAM_TYPE_REAL32)
-    _stream_setpoints(client, 5)
+    _stream_setpoints(client, 5, period_s=0.0)
+    lost_at = time.monotonic()  # the stream stops here
     assert _set_mode(client, FlightMode.OFFBOARD).result == CMD.MAV_RESULT_ACCEPTED
     assert client.command(CMD.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == CMD.MAV_RESULT_ACCEPTED
-    lost_at = time.monotonic()  # the stream stops here
     text = client.wait(lambda m: m.get_type() == "STATUSTEXT" and "offboard" in m.text, 2.0)
     assert text is not None
-    assert 0.25 < time.monotonic() - lost_at < 3.0  # COM_OF_LOSS_T = 0.3 s (loaded CI: slack)
+    assert 0.29 < time.monotonic() - lost_at < 3.0  # COM_OF_LOSS_T = 0.3 s (loaded CI: slack)
     hb = client.wait(
         lambda m: m.get_type() == "HEARTBEAT" and not m.base_mode & px4.MAV_MODE_FLAG_SAFETY_ARMED,
         2.0,
@@ -203,11 +203,11 @@ def test_offboard_loss_action_is_configurable(server: SimVehicleServer, client: 
 
 def test_preflight_auto_disarm(server: SimVehicleServer, client: RawClient) -> None:
     _set_param(client, "COM_DISARM_PRFLT", 0.4, px4.MAV_PARAM_TYPE_REAL32)
+    armed_at = time.monotonic()  # before the command: the measured time can only be longer
     assert client.command(CMD.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == CMD.MAV_RESULT_ACCEPTED
-    armed_at = time.monotonic()
     text = client.wait(lambda m: m.get_type() == "STATUSTEXT" and "no takeoff" in m.text, 2.0)
     assert text is not None and not server.armed
-    assert 0.35 < time.monotonic() - armed_at < 3.0  # COM_DISARM_PRFLT = 0.4 s
+    assert 0.39 < time.monotonic() - armed_at < 3.0  # COM_DISARM_PRFLT = 0.4 s
 
 
 def test_preflight_auto_disarm_off_with_minus_one(

@@ -50,7 +50,14 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink")
     src = parser.add_mutually_exclusive_group()
-    src.add_argument("--profile", default=None, metavar="NAME", help="built-in profile (hover)")
+    from flight.trajectory.profiles import profile_names
+
+    src.add_argument(
+        "--profile",
+        default=None,
+        metavar="NAME",
+        help=f"built-in profile (default hover; one of {', '.join(profile_names())})",
+    )
     src.add_argument(
         "--trajectory", type=Path, default=None, metavar="FILE", help="CSV/.plan/JSON trajectory"
     )

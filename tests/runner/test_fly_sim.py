@@ -10,6 +10,9 @@ from __future__ import annotations
 import json
 import math
 import random
+import signal
+import subprocess
+import sys
 import time
 
 import pytest
@@ -157,6 +160,43 @@ def test_mavsdk_backend_flies_a_csv_trajectory_in_lockstep(tmp_path, capsys):
     # ENU -> NED handled: the reference went up 0.6 m and was tracked (underground it could not be)
     assert fly["rms_m"]["z"] < 0.1
     assert 4.5 <= fly["sim_s"] <= 4.5 + 1.05
+
+
+def test_ctrl_c_mid_flight_zeroes_and_disarms(server, proxy):
+    """SIGINT to a real `qrbp fly` process in flight: exit 130, the vehicle disarmed, zero last."""
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "qrbp",
+            "fly",
+            "--arm",
+            "--connect",
+            proxy.url,
+            "--controller",
+            CONTROLLER,
+            "--json",
+        ],  # fmt: skip
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60.0
+        while not (server.armed and server.mode.value == "OFFBOARD"):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "qrbp fly never reached OFFBOARD"
+            time.sleep(0.02)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err[-2000:]
+    summary = json.loads(out)
+    assert summary["termination"] == "INTERRUPTED" and summary["disarmed"]
+    wait_vehicle_safe(server, proxy, timeout_s=3.0)
 
 
 def test_fly_refuses_to_arm_without_arm(server, capsys):

@@ -48,8 +48,8 @@ def test_cascaded_flies_the_forward_profile() -> None:
 
 
 def test_uncertain_mass_still_completes_and_seed_is_deterministic() -> None:
-    a = run_simulation("hover", seed=5, mass_scale=1.14)
-    b = run_simulation("hover", seed=5, mass_scale=1.14)
+    a = run_simulation("hover", controller="cascaded", seed=5, mass_scale=1.14)
+    b = run_simulation("hover", controller="cascaded", seed=5, mass_scale=1.14)
     assert a.status is SimStatus.COMPLETED
     np.testing.assert_array_equal(a.pos_ned_m, b.pos_ned_m)
 
@@ -116,12 +116,15 @@ def test_cli_hover_json(tmp_path: Path) -> None:
     assert min(float(r["z_m"]) for r in rows) == pytest.approx(-1.0, abs=0.15)
 
 
-def test_cli_refuses_bad_input_in_one_line() -> None:
-    p = _qrbp("--out", "x.txt")
-    assert p.returncode == 2
-    assert p.stderr.strip().count("\n") == 0 and "x.txt" in p.stderr and "Traceback" not in p.stderr
-    p = _qrbp("--profile", "loop-the-loop")
-    assert p.returncode == 2 and "loop-the-loop" in p.stderr and "Traceback" not in p.stderr
+def test_cli_refuses_bad_input_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    from qrbp.cli import main
+
+    assert main(["simulate", "--out", "x.txt"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip().count("\n") == 0 and "x.txt" in err and "Traceback" not in err
+    assert main(["simulate", "--profile", "loop-the-loop", "--controller", "cascaded"]) == 2
+    err = capsys.readouterr().err
+    assert "loop-the-loop" in err and "Traceback" not in err and err.startswith("qrbp: error:")
 
 
 @pytest.mark.slow

@@ -406,14 +406,15 @@ def test_motor_test_drives_one_motor_disarmed_for_a_bounded_time() -> None:
         c.close()
 
 
-def _offboard_with(client: RawClient, send_setpoint, duration_s: float) -> None:
+def _offboard_with(client: RawClient, send_setpoint, sim: StandInSimulator, sim_s: float) -> None:
+    """Stream setpoints in OFFBOARD, armed, for ``sim_s`` of simulated time (wall-bounded)."""
     for _ in range(5):
         send_setpoint()
         time.sleep(0.02)
     assert _set_mode(client, FlightMode.OFFBOARD).result == CMD.MAV_RESULT_ACCEPTED
     assert client.command(CMD.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == CMD.MAV_RESULT_ACCEPTED
-    end = time.monotonic() + duration_s
-    while time.monotonic() < end:
+    end_sim, end_wall = sim.t_s + sim_s, time.monotonic() + 30.0
+    while sim.t_s < end_sim and time.monotonic() < end_wall:
         send_setpoint()
         time.sleep(0.03)
 
@@ -428,7 +429,7 @@ def test_position_target_is_flown_by_the_internal_controller() -> None:
             c.send(c.mav.set_position_target_local_ned_encode(
                 0, 1, 1, CMD.MAV_FRAME_LOCAL_NED, mask, 0.5, 0.0, -1.0, 0, 0, 0, 0, 0, 0, 0, 0))  # fmt: skip
 
-        _offboard_with(c, setpoint, 2.5)  # ~10 s simulated
+        _offboard_with(c, setpoint, sim, 12.0)
         assert np.allclose(sim.pos, [0.5, 0.0, -1.0], atol=0.15)
         c.close()
 
@@ -442,7 +443,7 @@ def test_attitude_target_with_thrust_climbs_level() -> None:
         def setpoint() -> None:
             c.send(c.mav.set_attitude_target_encode(0, 1, 1, 0b111, level_p, 0, 0, 0, 0.6))
 
-        _offboard_with(c, setpoint, 0.8)
+        _offboard_with(c, setpoint, sim, 1.5)
         assert sim.pos[2] < -0.3  # climbed
         assert abs(sim.pos[0]) < 0.1 and abs(sim.pos[1]) < 0.1  # and stayed level
         c.close()

@@ -125,6 +125,8 @@ class _Reference:
     pos_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     yaw_rad: float = 0.0
     descent_s: float = 0.0
+    attitude_cmd_rad: tuple[float, float, float] | None = None
+    """Kept from the trajectory (fixture protocols command the attitude, not the position)."""
 
 
 class _Abort(Exception):
@@ -739,27 +741,36 @@ class ControllerRunner:
         if land and ref.phase in (_Phase.TRAJECTORY, _Phase.HOLD):
             start = est_pos if ref.phase is _Phase.TRAJECTORY else np.asarray(ref.pos_ned_m)
             self._set_state(RunnerState.LANDING, "landing on request")
-            return self._descent(start, current.yaw_rad, t_s, origin), True
+            return self._descent(start, current, t_s, origin), True
         if hold and ref.phase is _Phase.TRAJECTORY:
             self._set_state(RunnerState.HOLDING, "holding position on request")
             pos = (float(est_pos[0]), float(est_pos[1]), float(est_pos[2]))
-            return _Reference(_Phase.HOLD, t_s, pos, current.yaw_rad), on_request
+            hold_ref = _Reference(_Phase.HOLD, t_s, pos, current.yaw_rad)
+            return replace(hold_ref, attitude_cmd_rad=current.attitude_cmd_rad), on_request
         if ref.phase is _Phase.TRAJECTORY and t_s >= self._trajectory.duration_s:
             self._set_state(RunnerState.LANDING, "trajectory ended: landing")
-            return self._descent(np.asarray(current.pos_ned_m), current.yaw_rad, t_s, origin), False
+            return self._descent(np.asarray(current.pos_ned_m), current, t_s, origin), False
         if ref.phase is _Phase.DESCENT:
             near_ground = est_pos[2] >= origin[2] - self.landing.ground_tol_m
             if t_s - ref.t_start_s >= ref.descent_s or near_ground:
                 ground = (ref.pos_ned_m[0], ref.pos_ned_m[1], float(origin[2]))
-                return _Reference(_Phase.RAMP, t_s, ground, ref.yaw_rad), on_request
+                ramp = replace(ref, phase=_Phase.RAMP, t_start_s=t_s, pos_ned_m=ground)
+                return ramp, on_request
         return ref, on_request
 
     def _descent(
-        self, start_ned_m: np.ndarray, yaw_rad: float, t_s: float, origin: np.ndarray
+        self, start_ned_m: np.ndarray, current: Setpoint, t_s: float, origin: np.ndarray
     ) -> _Reference:
         height_m = max(0.0, float(origin[2] - start_ned_m[2]))
         pos = (float(start_ned_m[0]), float(start_ned_m[1]), float(start_ned_m[2]))
-        return _Reference(_Phase.DESCENT, t_s, pos, yaw_rad, height_m / self.landing.descent_m_s)
+        return _Reference(
+            _Phase.DESCENT,
+            t_s,
+            pos,
+            current.yaw_rad,
+            height_m / self.landing.descent_m_s,
+            current.attitude_cmd_rad,
+        )
 
     def _setpoint(self, ref: _Reference, t_s: float, origin: np.ndarray) -> Setpoint:
         """The absolute NED reference of this tick for the active phase."""
@@ -773,7 +784,13 @@ class ControllerRunner:
             pos = pos + np.array([0.0, 0.0, max(0.0, dz)])
             if t_s - ref.t_start_s < ref.descent_s:
                 vel = np.array([0.0, 0.0, self.landing.descent_m_s])
-        return Setpoint(t_s=t_s, pos_ned_m=pos, vel_ned_m_s=vel, yaw_rad=ref.yaw_rad)
+        return Setpoint(
+            t_s=t_s,
+            pos_ned_m=pos,
+            vel_ned_m_s=vel,
+            yaw_rad=ref.yaw_rad,
+            attitude_cmd_rad=ref.attitude_cmd_rad,
+        )
 
     def _limit(self, u: ActuatorInputs, ref: _Reference, t_s: float) -> ActuatorInputs:
         """Clip to the input ranges; during the final ramp scale everything towards zero."""

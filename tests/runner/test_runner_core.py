@@ -222,3 +222,24 @@ def _wait_state(runner, state, timeout_s=5.0):
         assert time.monotonic() < deadline, f"runner stuck in {runner.state}"
         assert not runner.state.final, runner.status().reason
         time.sleep(0.01)
+
+
+class _AttitudeTrajectory:
+    """A fixture-like reference: position fixed, attitude commanded (thesis eq. 4.7)."""
+
+    duration_s = 1.0
+
+    def sample(self, t_s):
+        import numpy as np
+
+        from flight.types import Setpoint
+
+        return Setpoint(t_s=t_s, pos_ned_m=np.zeros(3), attitude_cmd_rad=(0.0, 1.5708, 0.0))
+
+
+def test_attitude_command_is_kept_through_hold_and_landing(vehicle):
+    runner = make(vehicle, traj=_AttitudeTrajectory())
+    result = fly(runner)
+    assert result.termination is Termination.COMPLETED
+    landing = [t for t in result.ticks if t.state == "LANDING"]
+    assert landing and all(t.setpoint.attitude_cmd_rad == (0.0, 1.5708, 0.0) for t in landing)

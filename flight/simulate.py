@@ -38,8 +38,8 @@ from numpy.typing import NDArray
 from flight.errors import ConfigError
 from flight.model.frames import (
     longitudinal_pitch_rad,
-    quat_to_euler_zyx,
     quat_to_p_euler,
+    quat_to_rotation,
     tilt_from_hover_rad,
 )
 from flight.model.params import VehicleParams
@@ -110,10 +110,17 @@ class SimResult:
         )
 
     def rms_deg(self) -> dict[str, float]:
+        # CONTROL: against a commanded attitude the error is the rotation vector of R_cmd^T R in
+        # J axes (x: phi, y: theta, z: psi; flight.control.attitude): Euler angles of J are
+        # singular at the pendulum's theta = 90 deg and would report phi errors of ~100 deg.
+        from flight.control.attitude import commanded_rotation, rotation_error
+        from flight.control.mode_switch import QUAD
+
         errs = []
         for q, cmd in zip(self.q_wxyz, self.attitude_cmd_rad):
             if np.all(np.isfinite(cmd)):
-                ang = np.array(quat_to_euler_zyx(q)) - cmd
+                r_cmd = commanded_rotation(QUAD, float(cmd[1]), float(cmd[2]), float(cmd[0]), 0.0)
+                ang = rotation_error(r_cmd, quat_to_rotation(q))
             else:
                 ang = np.array(quat_to_p_euler(q))
             errs.append(np.degrees(np.angle(np.exp(1j * ang))))

@@ -239,6 +239,7 @@ class SimVehicleServer:
         self._state_streams = _make_streams(tm.STATE_STREAMS_HZ, 0.0)
         self._status_streams = _make_streams(tm.STATUS_STREAMS_HZ, 0.0)
         self._mission_current_next_s = 0.0
+        self._mission_link: Link | None = None
         self._heartbeat_next_s = 0.0
         self._anchor = (time.monotonic(), 0.0)  # (wall, simulated) at the last re-anchoring
 
@@ -437,8 +438,9 @@ class SimVehicleServer:
         if now >= self._mission_current_next_s:
             self._mission_current_next_s = now + 1.0
             self._broadcast([self._mission_current()])
-        for link in self.links:
-            for reply in self.mission.poll(now):
+        link = self._mission_link
+        for reply in self.mission.poll(now):  # a lost item is asked for again on its link
+            if link is not None:
                 link.send(reply)
 
     # ----- sending -----------------------------------------------------------------------------
@@ -542,6 +544,7 @@ class SimVehicleServer:
                 with self._state_lock:
                     handler(self, link, msg)
             elif kind.startswith("MISSION_"):
+                self._mission_link = link
                 with self._state_lock:
                     for reply in self.mission.handle(msg, time.monotonic()):
                         link.send(reply)

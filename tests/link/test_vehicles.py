@@ -183,3 +183,27 @@ def test_non_finite_inputs_are_never_sent() -> None:
         v.connect(timeout_s=5)
         with pytest.raises(SafetyError):
             v.send_actuator_controls(ActuatorInputs(float("nan"), 0.0, 0.0, 0.0))
+
+
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.parametrize("backend", ["pymavlink", "mavsdk"])
+def test_px4_sitl_style_vehicle_sends_first_and_the_client_listens(backend: str) -> None:
+    """`qrbp sim` defaults: the vehicle sends to the client's udpin port (like 14540)."""
+    port = _free_udp_port()
+    with SimVehicleServer(StandInSimulator(), [f"udpout:127.0.0.1:{port}"]) as server:
+        v = open_vehicle(f"udpin:127.0.0.1:{port}", backend=backend)
+        try:
+            v.connect(timeout_s=10)
+            assert v.get_param("COM_OBL_RC_ACT") == 4
+            v.arm()
+            assert server.armed
+            v.disarm()
+        finally:
+            v.close()

@@ -10,6 +10,7 @@ turned into the commanded half of the live plots.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import threading
 import time
@@ -21,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from flight.errors import LinkError, QrbpError, SafetyError
+from flight.link.vehicle import FlightMode
 from groundstation.services.connection import VehicleConnection
 from groundstation.services.errors import ActionRefused
 from groundstation.services.notifications import NotificationCenter
@@ -145,7 +147,9 @@ class ControllerHost:
             h = self.connection.health()
             if h.armed:
                 problems.append("vehicle is already armed")
-            if not h.prearm_ok:
+            # a disarmed vehicle left in OFFBOARD fails PX4's pre-arm (no setpoint stream);
+            # arm() switches it to HOLD first, so that failure is not a reason to refuse
+            if not h.prearm_ok and not (h.mode is FlightMode.OFFBOARD and not h.armed):
                 problems.append("vehicle pre-arm checks failing")
             if h.heartbeat_age_s > 3.0:
                 problems.append(f"no heartbeat for {h.heartbeat_age_s:.1f} s")
@@ -175,6 +179,7 @@ class ControllerHost:
 
         entry = self.store.selected
         assert entry is not None
+        self._leave_offboard()
         controller = self._factory(self._choice, self.rate_hz)
         recorder = self.recording.open(
             entry.name,
@@ -212,6 +217,17 @@ class ControllerHost:
         self.last_command_monotonic_s = time.monotonic()
         threading.Thread(target=self._await_end, args=(runner,), daemon=True).start()
         self.notices.warning("Armed", check.summary)
+
+    def _leave_offboard(self) -> None:
+        """Disarmed in OFFBOARD (after a flight) -> HOLD, as PX4 refuses to arm in OFFBOARD
+        without a setpoint stream; the runner requests OFFBOARD itself after its pre-roll."""
+        vehicle = self.connection.vehicle
+        h = vehicle.health()
+        if h.mode is FlightMode.OFFBOARD and not h.armed:
+            vehicle.set_mode(FlightMode.HOLD)
+            deadline = time.monotonic() + 3.0
+            while not vehicle.health().prearm_ok and time.monotonic() < deadline:
+                time.sleep(0.05)
 
     # ---------------------------------------------------------------- flight commands
     def _active(self, action: str) -> Any:
@@ -318,6 +334,8 @@ class ControllerHost:
     def _await_end(self, runner: Any) -> None:
         result = runner.wait()
         path = self.recording.close()
+        with contextlib.suppress(QrbpError, OSError):  # best effort: ready for the next arm
+            self._leave_offboard()
         if result is None:
             return
         saved = f" Log: {path}" if path else ""

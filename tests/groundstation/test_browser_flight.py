@@ -69,11 +69,15 @@ def select_short_hover(page: Any, gcs: GcsServer) -> None:
 
 
 def arm_and_start(page: Any, gcs: GcsServer) -> None:
+    wait_until(
+        lambda: gcs.station.host.arm_check().ok,
+        20,
+        lambda: f"arming allowed: {gcs.station.host.arm_check()}",
+    )
     page.get_by_role("tab", name="Control").click()
     page.get_by_role("button", name="Arm…").click()
     page.get_by_text("Arm the vehicle?").wait_for()
-    problems = page.get_by_text("Cannot arm:")
-    assert problems.count() == 0, problems.first.inner_text()
+    assert page.get_by_text("Cannot arm:").count() == 0, gcs.station.host.arm_check()
     page.get_by_role("button", name="Confirm: ARM").click()
     wait_until(
         lambda: gcs.station.connection.health().armed,

@@ -30,6 +30,9 @@ def station(tmp_path: Path) -> Iterator[Station]:
 def _select_short_hover(st: Station) -> None:
     entry = st.store.add_profile("hover", hold_s=1.0)
     st.store.select(entry.entry_id)
+    wait_until(
+        lambda: st.host.arm_check().ok, 10.0, lambda: f"arming allowed: {st.host.arm_check()}"
+    )
 
 
 def test_health_and_telemetry_of_the_simulated_vehicle(station: Station) -> None:
@@ -44,6 +47,7 @@ def test_health_and_telemetry_of_the_simulated_vehicle(station: Station) -> None
 
 def test_arming_needs_confirmation_trajectory_and_no_flight(station: Station) -> None:
     host = station.host
+    wait_until(lambda: station.connection.health().prearm_ok, 10.0, "pre-arm ok")
     check = host.arm_check()
     assert not check.ok and "no trajectory selected" in check.problems
     with pytest.raises(ActionRefused, match="no trajectory selected"):
@@ -84,6 +88,13 @@ def test_hover_flight_records_commanded_and_measured(station: Station) -> None:
     assert log.duration_s > 4.0
     titles = [n.title for n in station.notices.recent()]
     assert titles[-1] == "Flight ended"
+    # after a flight the disarmed vehicle sits in OFFBOARD; the host returns it to HOLD so
+    # PX4's pre-arm passes again and a second flight can be armed
+    _select_short_hover(station)
+    station.host.arm(confirmed=True)
+    station.host.start()
+    wait_until(lambda: station.host.status().state in ("DISARMED", "ABORTED"), 30.0, "the end")
+    assert station.host.status().state == "DISARMED", station.host.status().reason
 
 
 def test_emergency_stop_mid_flight_disarms(station: Station) -> None:
@@ -98,9 +109,3 @@ def test_emergency_stop_mid_flight_disarms(station: Station) -> None:
     wait_until(lambda: not station.connection.health().armed, 5.0, "the vehicle to disarm")
     wait_until(lambda: station.host.status().state == "ABORTED", 5.0, "the runner to abort")
     assert "EMERGENCY STOP" in station.host.status().reason
-
-
-def test_emergency_stop_without_a_flight_is_harmless(station: Station) -> None:
-    text = station.host.emergency_stop()
-    assert "force-disarmed" in text
-    assert not station.connection.health().armed

@@ -1,0 +1,354 @@
+"""Ground station speed: responsiveness under a 2,000 msg/s telemetry flood, bytes/s to one
+browser during a live flight, and click-to-command-on-the-link time.
+
+Everything is real: the viser server of ``qrbp gcs``, Debian's headless Chromium driven by
+Playwright, MAVLink over loopback UDP.
+
+Phase 1, flood: a minimal MAVLink autopilot written here (HEARTBEAT 1 Hz, SYS_STATUS 1 Hz,
+ODOMETRY at ``--flood-hz``, COMMAND_ACK for every command) is the vehicle; the ground station
+connects to it with ``--connect``-style URL, exactly as to a real one. Measured while it streams:
+the browser's frame rate, the round trip click -> server -> page ("Take control" until the page
+says "You hold control."), and click -> the force-disarm COMMAND_LONG arriving at the vehicle's
+socket (EMERGENCY STOP clicks).
+
+Phase 2, live flight: the embedded simulated vehicle (LINK's ``sim:``) flies the short hover
+profile armed from the page; the websocket frames the browser receives are counted (all of them:
+plots, 3D pose, text) and divided by the flight's wall time. Click -> command is measured there
+too, against the moment the COMMAND_LONG leaves through the ground station's link.
+
+Run: ``python benchmarks/bench_gcs.py [--flood-hz 2000] [--clicks 10] [--json]``.
+Targets (issue 7): <= 0.5 MiB/s to one browser; click -> link < 100 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+from tempfile import mkdtemp
+from typing import Any
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink2
+
+from groundstation.panels.app import GcsServer
+from groundstation.services.controller_host import ControllerChoice
+from groundstation.services.station import Station, StationConfig
+
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+ARM_DISARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM
+
+
+class FloodVehicle:
+    """A tiny PX4-like MAVLink endpoint that streams ODOMETRY as fast as asked."""
+
+    def __init__(self, rate_hz: float) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.001)
+        self.port = int(self.sock.getsockname()[1])
+        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.rate_hz = rate_hz
+        self.peer: tuple[str, int] | None = None
+        self.sent = 0
+        self.disarm_rx_s: list[float] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _send(self, msg: Any) -> None:
+        if self.peer is not None:
+            self.sock.sendto(msg.pack(self.mav), self.peer)
+            self.sent += 1
+
+    def _receive(self) -> None:
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except (TimeoutError, BlockingIOError):
+                return
+            now = time.monotonic()
+            self.peer = addr
+            for byte_msg in self._parse(data):
+                if byte_msg.get_type() == "COMMAND_LONG":
+                    if byte_msg.command == ARM_DISARM and byte_msg.param1 == 0:
+                        self.disarm_rx_s.append(now)
+                    self._send(
+                        mavlink2.MAVLink_command_ack_message(
+                            byte_msg.command, mavlink2.MAV_RESULT_ACCEPTED
+                        )
+                    )
+
+    def _parse(self, data: bytes) -> list[Any]:
+        try:
+            return self.mav.parse_buffer(data) or []
+        except mavlink2.MAVError:
+            return []
+
+    def _run(self) -> None:
+        period = 1.0 / self.rate_hz
+        next_odo = time.monotonic()
+        next_slow = next_odo
+        t0 = next_odo
+        while not self._stop.is_set():
+            self._receive()
+            now = time.monotonic()
+            if now >= next_slow:
+                next_slow += 1.0
+                custom = (4 << 16) | (3 << 24)  # PX4 AUTO.LOITER
+                self._send(mavlink2.MAVLink_heartbeat_message(2, 12, 1, custom, 3, 3))
+                present = 0x3FFFFFFF | 0x10000000  # incl. pre-arm check bit
+                self._send(
+                    mavlink2.MAVLink_sys_status_message(
+                        present, present, present, 500, 24000, -1, 90, 0, 0, 0, 0, 0, 0
+                    )
+                )
+            n = 0
+            while now >= next_odo and n < 200:
+                t = next_odo - t0
+                self._send(
+                    mavlink2.MAVLink_odometry_message(
+                        int(t * 1e6),
+                        1,
+                        8,
+                        0.0,
+                        0.0,
+                        -0.01 * np.sin(t),
+                        [1.0, 0.0, 0.0, 0.0],
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        [float("nan")] * 21,
+                        [float("nan")] * 21,
+                        0,
+                        0,
+                        0,
+                    )
+                )
+                next_odo += period
+                n += 1
+            time.sleep(0.0005)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
+        self.sock.close()
+
+
+def open_page(browser: Any, url: str) -> tuple[Any, dict[str, int]]:
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.set_default_timeout(90_000)
+    received = {"bytes": 0, "frames": 0}
+
+    def on_ws(ws: Any) -> None:
+        def on_frame(payload: Any) -> None:
+            received["bytes"] += len(payload)
+            received["frames"] += 1
+
+        ws.on("framereceived", on_frame)
+
+    page.on("websocket", on_ws)
+    page.goto(url)
+    page.get_by_role("button", name="EMERGENCY STOP").wait_for()
+    return page, received
+
+
+def frame_rate(page: Any, seconds: float = 3.0) -> float:
+    return float(
+        page.evaluate(
+            """(ms) => new Promise(r => { let n = 0; const t0 = performance.now();
+            const f = () => { n++; if (performance.now() - t0 < ms) requestAnimationFrame(f);
+            else r(n * 1000 / (performance.now() - t0)); }; requestAnimationFrame(f); })""",
+            seconds * 1000,
+        )
+    )
+
+
+def ownership_round_trips(page: Any, n: int) -> list[float]:
+    out = []
+    for _ in range(n):
+        t0 = time.monotonic()
+        page.get_by_role("button", name="Take control").click()
+        page.get_by_text("You hold control.").wait_for()
+        out.append(time.monotonic() - t0)
+        page.get_by_role("button", name="Release control").click()
+        page.get_by_role("button", name="Take control").wait_for()
+    return out
+
+
+def estop_to_link(page: Any, arrivals: list[float], n: int) -> list[float]:
+    """EMERGENCY STOP clicks; ``arrivals`` gets the monotonic time each disarm reaches the link."""
+    out = []
+    for _ in range(n):
+        before = len(arrivals)
+        t0 = time.monotonic()
+        page.get_by_role("button", name="EMERGENCY STOP").click()
+        deadline = t0 + 10
+        while len(arrivals) == before and time.monotonic() < deadline:
+            time.sleep(0.001)
+        if len(arrivals) > before:
+            out.append(arrivals[before] - t0)
+        time.sleep(0.3)
+    return out
+
+
+def stats_ms(values: list[float]) -> dict[str, float]:
+    if not values:
+        return {"n": 0}
+    v = np.asarray(values) * 1e3
+    return {
+        "n": len(v),
+        "p50": round(float(np.percentile(v, 50)), 1),
+        "p95": round(float(np.percentile(v, 95)), 1),
+        "max": round(float(v.max()), 1),
+    }
+
+
+def phase_flood(browser: Any, rate_hz: float, clicks: int) -> dict[str, Any]:
+    flood = FloodVehicle(rate_hz)
+    station = Station(
+        StationConfig(
+            connect_url=f"udpout:127.0.0.1:{flood.port}", record=False, record_dir=Path(mkdtemp())
+        )
+    )
+    station.open_vehicle()
+    server = GcsServer(station, port=0)
+    try:
+        page, _ = open_page(browser, server.url)
+        n0, s0, t0 = station.connection.samples_received, flood.sent, time.monotonic()
+        fps = frame_rate(page)
+        trips = ownership_round_trips(page, clicks)
+        page.get_by_role("button", name="Take control").click()
+        link = estop_to_link(page, flood.disarm_rx_s, clicks)
+        dt = time.monotonic() - t0
+        result = {
+            "mavlink_msgs_per_s_sent": round((flood.sent - s0) / dt),
+            "telemetry_samples_per_s_received": round(
+                (station.connection.samples_received - n0) / dt
+            ),
+            "page_frame_rate_hz": round(fps, 1),
+            "click_to_page_round_trip_ms": stats_ms(trips),
+            "click_to_command_on_link_ms": stats_ms(link),
+        }
+        page.close()
+        return result
+    finally:
+        server.close()
+        station.close()
+        flood.close()
+
+
+def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
+    station = Station(
+        StationConfig(
+            record=False, record_dir=Path(mkdtemp()), controller="baseline", gain_set="default"
+        )
+    )
+    station.open_vehicle()
+    server = GcsServer(station, port=0)
+    sent: list[float] = []
+    vehicle = station.connection.vehicle
+    link = vehicle.link  # the ground station's MAVLink link (pymavlink backend)
+    original_send = link.send
+
+    def timed_send(msg: Any) -> None:
+        original_send(msg)
+        if msg.get_type() == "COMMAND_LONG" and msg.command == ARM_DISARM and msg.param1 == 0:
+            sent.append(time.monotonic())
+
+    link.send = timed_send
+    try:
+        page, received = open_page(browser, server.url)
+        page.get_by_role("button", name="Take control").click()
+        page.get_by_text("You hold control.").wait_for()
+        idle_b0, idle_t0 = received["bytes"], time.monotonic()
+        time.sleep(3.0)
+        idle = (received["bytes"] - idle_b0) / (time.monotonic() - idle_t0)
+        entry = station.store.add_profile("hover", hold_s=10.0)
+        station.store.select(entry.entry_id)
+        station.host.choose(ControllerChoice("baseline", "default"))
+        page.get_by_role("tab", name="Control").click()
+        page.get_by_role("button", name="Arm…").click()
+        page.get_by_role("button", name="Confirm: ARM").click()
+        deadline = time.monotonic() + 30
+        while not station.connection.health().armed and time.monotonic() < deadline:
+            time.sleep(0.05)
+        page.get_by_role("button", name="Start").click()
+        b0, f0, t0 = received["bytes"], received["frames"], time.monotonic()
+        while (
+            station.host.status().state not in ("DISARMED", "ABORTED")
+            and time.monotonic() < t0 + 60
+        ):
+            time.sleep(0.1)
+        flight_s = time.monotonic() - t0
+        flight = (received["bytes"] - b0) / flight_s
+        frames = (received["frames"] - f0) / flight_s
+        status = station.host.status()
+        clicks_ms = estop_to_link(page, sent, clicks)
+        page.close()
+        return {
+            "flight_state": status.state,
+            "flight_reason": status.reason,
+            "flight_wall_s": round(flight_s, 1),
+            "bytes_per_s_to_one_browser_flight": round(flight),
+            "mib_per_s_to_one_browser_flight": round(flight / 2**20, 3),
+            "ws_frames_per_s_flight": round(frames, 1),
+            "bytes_per_s_to_one_browser_idle": round(idle),
+            "click_to_command_on_link_ms": stats_ms(clicks_ms),
+        }
+    finally:
+        link.send = original_send
+        server.close()
+        station.close()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--flood-hz", type=float, default=2000.0, help="ODOMETRY messages per second in phase 1"
+    )
+    parser.add_argument("--clicks", type=int, default=10, help="clicks per latency figure")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+        try:
+            result = {
+                "flood": phase_flood(browser, args.flood_hz, args.clicks),
+                "flight": phase_flight(browser, args.clicks),
+            }
+        finally:
+            browser.close()
+    result["targets"] = {
+        "mib_per_s_to_one_browser_max": 0.5,
+        "click_to_command_on_link_ms_max": 100,
+    }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for phase, values in result.items():
+            print(f"{phase}:")
+            for k, v in values.items():
+                print(f"  {k}: {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

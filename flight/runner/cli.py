@@ -19,7 +19,7 @@ from typing import Any
 
 from flight.errors import ConfigError, LinkError, SafetyError
 from flight.runner.runner import ControllerRunner, RunResult
-from flight.runner.states import Termination
+from flight.runner.states import RunnerState, Termination
 from flight.runner.summary import lateness_us, summarize
 from flight.types import FlightController, Trajectory
 
@@ -101,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         config = _config(args, url, traj_source)
         recorder = _recorder(args.out, config, attachments)
+        runner: ControllerRunner | None = None
         try:
             runner = ControllerRunner(
                 vehicle,
@@ -126,6 +127,8 @@ def run(args: argparse.Namespace) -> int:
         finally:
             if recorder is not None:
                 recorder.close()
+                if runner is None or runner.state in (RunnerState.IDLE, RunnerState.CHECKED):
+                    args.out.unlink(missing_ok=True)  # nothing was flown: leave no empty log
     finally:
         vehicle.close()
     summary = result_summary(result)
@@ -288,16 +291,19 @@ def _config(args: argparse.Namespace, url: str, traj_source: dict[str, Any]) -> 
 
 
 def _calibration() -> tuple[dict[str, Any], dict[str, bytes]]:
-    """The calibration in use (CONTROL's default file) as metadata and attachment."""
-    root = Path(__file__).resolve().parents[2] / "calib_data" / "default.json"
-    if not root.is_file():
-        return {"source": "none (calib_data/default.json not found)"}, {}
-    data = root.read_bytes()
-    try:
-        doc = json.loads(data)
-    except json.JSONDecodeError as err:
-        raise ConfigError(f"{root}: invalid JSON calibration: {err}") from err
-    return {"source": str(root), "content": doc}, {"calibration.json": data}
+    """The calibration in use (CONTROL's default file, validated) as metadata and attachment."""
+    from flight.control.thrust_maps import load_calibration
+
+    calib = load_calibration()
+    path = Path(calib.source_path)
+    data = path.read_bytes()
+    meta = {
+        "source": str(path),
+        "rig": calib.rig,
+        "created_utc": calib.created_utc,
+        "content": json.loads(data),
+    }
+    return meta, {"calibration.json": data}
 
 
 def _recorder(out: Path | None, config: dict[str, Any], attachments: dict[str, bytes]) -> Any:

@@ -199,14 +199,16 @@ def test_ctrl_c_mid_flight_zeroes_and_disarms(server, proxy):
     wait_vehicle_safe(server, proxy, timeout_s=3.0)
 
 
-def test_fly_refuses_to_arm_without_arm(server, capsys):
+def test_fly_refuses_to_arm_without_arm(server, capsys, tmp_path):
     url = f"udpout:127.0.0.1:{server.ports[0]}"
-    code = qrbp_main(["fly", "--connect", url, "--controller", CONTROLLER])
+    log = tmp_path / "refused.mcap"
+    code = qrbp_main(["fly", "--connect", url, "--controller", CONTROLLER, "--out", str(log)])
     err = capsys.readouterr().err
     assert code == 2
     assert "refusing to arm without --arm" in err and "--arm" in err
     assert "Traceback" not in err
     assert not server.armed
+    assert not log.exists()  # nothing flown, no empty log left behind
 
 
 def test_fly_bad_trajectory_file_is_one_line_error(tmp_path, capsys):

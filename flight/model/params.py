@@ -58,6 +58,8 @@ class AeroParams:
     broadside_cd: float
     biplane_interference: float
     slipstream_factor: float
+    body_drag_area_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Cd*A per body axis of the fuselage, pods and wing edges (side drag, eq. 3.59-3.61)."""
     force_scale: float = 1.0
     """Multiplies every wing force (uncertainty studies; not in the TOML)."""
 
@@ -365,6 +367,13 @@ def _battery(r: _Reader) -> BatteryParams:
     return b
 
 
+def _drag_areas(r: _Reader) -> tuple[float, float, float]:
+    v = r.vector("body_drag_area_m2", 3)
+    if min(v) < 0 or max(v) > 1.0:
+        raise r._err("body_drag_area_m2", f"expected three areas in [0, 1] m^2, got {list(v)}")
+    return (v[0], v[1], v[2])
+
+
 def _pixhawk(r: _Reader) -> PixhawkParams:
     channel = r.string("moment_channel")
     if channel not in MOMENT_CHANNELS:
@@ -407,6 +416,7 @@ def parse_vehicle(data: Mapping[str, Any], path: str = "<memory>") -> VehiclePar
         broadside_cd=ar.number("broadside_cd", 0.0, 3.0, lo_open=True),
         biplane_interference=ar.number("biplane_interference", 0.0, 1.0, lo_open=True),
         slipstream_factor=ar.number("slipstream_factor", 0.0, 3.0),
+        body_drag_area_m2=_drag_areas(ar),
     )
     ar.done()
     rotor_model = _rotor_model(top.table("rotor_model"))

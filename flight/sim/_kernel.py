@@ -58,7 +58,8 @@ P_FRIC_COULOMB = 45
 P_CHORD = 46
 P_GRAVITY = 47
 P_AERO = 48  # multiplies all wing forces (uncertainty studies)
-NP = 49
+P_BODY_CDA = 49  # Cd*A per body axis (3), m^2
+NP = 52
 
 STAND_FREE = 0
 STAND_CLAMPED = 1
@@ -146,6 +147,7 @@ def body_wrench(
     # body velocity
     vn0, vn1, vn2 = x[X_VEL], x[X_VEL + 1], x[X_VEL + 2]
     vb0 = rot[0, 0] * vn0 + rot[1, 0] * vn1 + rot[2, 0] * vn2
+    vb1 = rot[0, 1] * vn0 + rot[1, 1] * vn1 + rot[2, 1] * vn2
     vb2 = rot[0, 2] * vn0 + rot[1, 2] * vn1 + rot[2, 2] * vn2
     w0, w1, w2 = x[X_W], x[X_W + 1], x[X_W + 2]
     rho = p[P_RHO]
@@ -168,6 +170,12 @@ def body_wrench(
         else:
             vi = math.sqrt(vh2)
         wash[i] = 2.0 * vi * p[P_SLIP]
+    # fuselage, pods and wing edges: quadratic drag per body axis (side drag of eq. 3.59-3.61)
+    speed = math.sqrt(vb0 * vb0 + vb1 * vb1 + vb2 * vb2)
+    hq = 0.5 * rho * speed * p[P_AERO]
+    out[0] -= hq * p[P_BODY_CDA] * vb0
+    out[1] -= hq * p[P_BODY_CDA + 1] * vb1
+    out[2] -= hq * p[P_BODY_CDA + 2] * vb2
     # wing strips
     chord = p[P_CHORD]
     for s in range(strips.shape[0]):

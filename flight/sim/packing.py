@@ -168,6 +168,7 @@ def pack_params(params: VehicleParams, stand: str) -> NDArray[np.float64]:
     p[k.P_CHORD] = params.wings.chord_m
     p[k.P_GRAVITY] = GRAVITY_M_S2
     p[k.P_AERO] = params.aero.force_scale
+    p[k.P_BODY_CDA : k.P_BODY_CDA + 3] = params.aero.body_drag_area_m2
     return p
 
 

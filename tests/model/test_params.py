@@ -89,6 +89,8 @@ def test_round_trip_of_writer_helper(tmp_path: Path) -> None:
         (lambda d: d["rotors"][2].update(spin=1), "rotors"),
         (lambda d: d["rotors"][0].update(spin=0), "rotors[0].spin"),
         (lambda d: d["battery"].update(cells=4.5), "battery.cells"),
+        (lambda d: d["aero"].update(body_drag_area_m2=[0.01, -0.1, 0.0]), "aero.body_drag_area_m2"),
+        (lambda d: d["pixhawk"].update(moment_channel="px4"), "pixhawk.moment_channel"),
     ],
 )
 def test_bad_files_are_refused_naming_the_field(tmp_path: Path, mutate, field: str) -> None:

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from flight.log import read_log
+from flight.log.metrics import summary
 from tests.log._node import node_check
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -49,7 +50,7 @@ def test_simulate_out_mcap(tmp_path: Path) -> None:
     sim = json.loads(proc.stdout)
     counts = _agree(out)
     assert counts["/truth"] == counts["/reference"] > 1000
-    info = json.loads(qrbp("log", "info", out, "--json").stdout)
+    info = summary(read_log(out))  # what `qrbp log info --json` prints (CLI tested in test_cli)
     assert info["format"] == "qrbp-mcap" and info["recording"]["kind"] == "simulation"
     for axis in "xyz":  # the log gives the tracking RMS the simulator reported
         assert info["tracking_rms_m"][axis] == pytest.approx(sim["rms_m"][axis], abs=1e-5)
@@ -92,7 +93,7 @@ def test_fly_lockstep_log(tmp_path: Path) -> None:
         log.metadata["qrbp"]["kind"] == "flight"
         and "calibration.json" in log.metadata["attachments"]
     )
-    rms = json.loads(qrbp("log", "info", out, "--json").stdout)["tracking_rms_m"]
+    rms = summary(log)["tracking_rms_m"]
     for axis in "xyz":  # same flight, the log's window (whole run) vs the runner's own figure
         assert rms[axis] == pytest.approx(flown["rms_m"][axis], abs=0.005)
 

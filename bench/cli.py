@@ -18,6 +18,10 @@ FAST_TICK_S = 0.05
 """Runner tick under --fast: each tick is one lockstep setpoint (20 Hz of simulated time, well
 above PX4's 2 Hz offboard minimum; 2.5 rotor time constants)."""
 
+FAST_HOLD_TICK_S = 0.2
+"""Under --fast, holds advance the lockstep model 0.2 s per setpoint (checks every 0.2 s of
+simulated time, below the 0.25 s stale limit)."""
+
 EXPERIMENT_CMDS = {
     "characterize": None,
     "thrust": "thrust",
@@ -304,7 +308,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         runner = StandRunner(
             rig, plan, vehicle, sensor, clock, journal,
             operator=operator, recorder=recorder, csv_path=out / "samples.csv",
-            config=RunnerConfig(tick_s=tick_s, arm=arm), stop=stop, on_progress=bar.update,
+            config=RunnerConfig(tick_s=tick_s, arm=arm,
+                                hold_tick_s=FAST_HOLD_TICK_S if args.fast else None),
+            stop=stop, on_progress=bar.update,
         )  # fmt: skip
         holder["runner"] = runner
         if stop.is_set():

@@ -52,7 +52,7 @@ from bench.plans.base import (
 from bench.plans.stand import StandPoint
 from bench.rig import MOVED_ROTOR, Rig
 from flight.errors import LinkError, QrbpError, SafetyError
-from flight.link.vehicle import FlightMode, Vehicle
+from flight.link.vehicle import FlightMode, Health, Vehicle
 from flight.types import ActuatorInputs
 
 DISARM_PARAM = "COM_DISARM_PRFLT"
@@ -98,6 +98,9 @@ class RunnerConfig:
     arm: bool = False
     param_timeout_s: float = 2.0
     offboard_lead_s: float = 0.5
+    hold_tick_s: float | None = None
+    """Tick while holding the inputs (Settle, Wait, Sample); default ``tick_s``. ``--fast`` uses
+    longer holds per lockstep setpoint (limits and cells are then checked per hold tick)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,15 +130,19 @@ class RunResult:
     suspensions: int
     loop_wall_s: float = 0.0
     loop_waiting_s: float = 0.0
+    loop_polling_s: float = 0.0
     events: list[str] = field(default_factory=list)
 
     @property
     def overhead_per_step_s(self) -> float:
-        """Wall time per executed step spent outside the clock's waits (the runner's own cost:
-        sending, polling, checking, journaling), over the step loop only (not the set-up)."""
+        """Wall time per executed step beyond settle and averaging: the step loop's wall time
+        minus the clock's waits (settling and averaging time; simulated under ``--fast``) and minus
+        reading the cells' frames (the averaging itself), per executed step. What is left is the
+        runner's own cost: commanding, limit and link checks, journaling, logging."""
         if self.executed_steps == 0:
             return float("nan")
-        return (self.loop_wall_s - self.loop_waiting_s) / self.executed_steps
+        own = self.loop_wall_s - self.loop_waiting_s - self.loop_polling_s
+        return own / self.executed_steps
 
 
 class _Suspend(Exception):
@@ -201,6 +208,9 @@ class StandRunner:
         self._saved_params: dict[str, float | int] = {}
         self._t0 = clock.now()
         self._waiting_wall_s = 0.0
+        self._polling_wall_s = 0.0
+        self._last_send_wall = -1e9
+        self._stream_resumed_wall = -1e9
         self._latest: dict[str, CellReading] = {}
         self._events: list[str] = []
         self._suspensions = 0
@@ -209,6 +219,7 @@ class StandRunner:
         self._csv_file: Any = None
         self._loop_wall_s = 0.0
         self._loop_wait_s = 0.0
+        self._loop_poll_s = 0.0
         self._csv: Any = None
 
     # ----- public ------------------------------------------------------------------------------
@@ -230,6 +241,7 @@ class StandRunner:
             if start_idx > 0 and start_idx < len(steps):
                 self._restore(steps, start_idx)
             loop_wall0, loop_wait0 = time.perf_counter(), self._waiting_wall_s
+            loop_poll0 = self._polling_wall_s
             for i in range(start_idx, len(steps)):
                 if i in done:
                     continue
@@ -243,6 +255,7 @@ class StandRunner:
                 self._progress(i, len(steps), steps[i], sum(durations[i + 1 :]))
                 self._loop_wall_s = time.perf_counter() - loop_wall0
                 self._loop_wait_s = self._waiting_wall_s - loop_wait0
+                self._loop_poll_s = self._polling_wall_s - loop_poll0
             self._ramp_to(ActuatorInputs.zero())
             self.journal.finish()
         except KeyboardInterrupt:
@@ -272,6 +285,7 @@ class StandRunner:
                 zero_latency_s=self._zero_latency_s,
                 loop_wall_s=self._loop_wall_s,
                 loop_waiting_s=self._loop_wait_s,
+                loop_polling_s=self._loop_poll_s,
                 suspensions=self._suspensions,
                 events=list(self._events),
             )
@@ -345,14 +359,33 @@ class StandRunner:
             if name in self._saved_params:
                 self._saved_params[name] = value
         self._hold(self.config.offboard_lead_s)
-        self.vehicle.set_mode(FlightMode.OFFBOARD)
+        self._streaming(lambda: self.vehicle.set_mode(FlightMode.OFFBOARD))
         self._arm()
 
     def _arm(self) -> None:
-        self._send(ActuatorInputs.zero())
-        self.vehicle.arm()
+        self._streaming(self.vehicle.arm)
         self._armed = True
         self._event("armed")
+
+    def _streaming(self, call: Callable[[], Any]) -> Any:
+        """Run a blocking vehicle call while the setpoint stream goes on (PX4 refuses OFFBOARD
+        without a live stream, and a lockstep vehicle only advances with setpoints)."""
+        out: list[Any] = []
+        errors: list[BaseException] = []
+
+        def work() -> None:
+            try:
+                out.append(call())
+            except BaseException as err:  # handed to the caller below
+                errors.append(err)
+
+        worker = threading.Thread(target=work, daemon=True)
+        worker.start()
+        while worker.is_alive():
+            self._tick(self.config.tick_s, check_cells=False, check_battery=False)
+        if errors:
+            raise errors[0]
+        return out[0] if out else None
 
     def _safe_exit(self, reason: str) -> None:
         """Zero outputs, disarm, restore the parameter; each part even if another failed."""
@@ -449,11 +482,12 @@ class StandRunner:
         self, duration_s: float, on_readings: Callable[[list[CellReading]], None] | None = None
     ):
         end = self.clock.now() + duration_s
+        tick = self.config.hold_tick_s or self.config.tick_s
         while True:
             remaining = end - self.clock.now()
-            if remaining <= 1e-9:
+            if remaining <= 1e-6:
                 return
-            self._tick(min(self.config.tick_s, remaining), on_readings)
+            self._tick(min(tick, remaining), on_readings)
 
     def _sample(self, step: Sample) -> PointResult:
         point: StandPoint = step.point
@@ -492,7 +526,9 @@ class StandRunner:
         """Zero, disarm, ask the operator, re-arm (the confirmation is the explicit action)."""
         self._ramp_to(ActuatorInputs.zero())
         if self._armed:
-            self.vehicle.disarm(force=True, timeout_s=self.config.param_timeout_s)
+            self._streaming(
+                lambda: self.vehicle.disarm(force=True, timeout_s=self.config.param_timeout_s)
+            )
             self._armed = False
         answer: list[bool] = []
         worker = threading.Thread(
@@ -545,20 +581,26 @@ class StandRunner:
         """Send the inputs, wait one tick, read and check everything."""
         if self.stop.is_set():
             raise KeyboardInterrupt
+        dt = self.config.tick_s if dt_s is None else dt_s
+        prepare = getattr(self.clock, "prepare", None)
+        if prepare is not None:
+            prepare(dt)  # a lockstep clock: the next setpoint advances the model by dt
         self._send(self._u)
-        self._sleep(self.config.tick_s if dt_s is None else dt_s)
+        self._sleep(dt)
+        t_poll = time.perf_counter()
         readings = self._poll_cells()
+        self._polling_wall_s += time.perf_counter() - t_poll
         self._check_readings(readings)
         if on_readings is not None:
             on_readings(readings)
         if check_cells:
             self.sensor.check(self._active_cells())
-        self._check_link()
+        health = self._check_link()
         if check_battery and self._target != ActuatorInputs.zero():
-            if not self.rig.battery.contains(self._battery_v()):
+            if not self.rig.battery.contains(float(health.battery_v)):
                 raise _Suspend
         elif check_battery:
-            self._check_battery_hard()
+            self._check_battery_hard(float(health.battery_v))
 
     def _sleep(self, dt_s: float) -> None:
         t = time.perf_counter()
@@ -566,6 +608,12 @@ class StandRunner:
         self._waiting_wall_s += time.perf_counter() - t
 
     def _send(self, u: ActuatorInputs) -> None:
+        now = time.monotonic()
+        if now - self._last_send_wall > 0.2:
+            # a pause in our own stream (parameter calls, prompts): a lockstep vehicle sends no
+            # telemetry without setpoints, so its telemetry age counts from here
+            self._stream_resumed_wall = now
+        self._last_send_wall = now
         self.vehicle.send_actuator_controls(u)
         if self.recorder is not None:
             self.recorder.write("/command", self.clock.now() - self._t0, {"u": list(u.as_array())})
@@ -608,7 +656,7 @@ class StandRunner:
                     f"cell {r.cell}: {r.temperature_c:.0f} C above {lim.max_temperature_c} C"
                 )
 
-    def _check_link(self) -> None:
+    def _check_link(self) -> Health:
         h = self.vehicle.health()
         if h.heartbeat_age_s > self.config.link_timeout_s:
             raise LinkError(
@@ -617,7 +665,7 @@ class StandRunner:
             )
         tel = self.vehicle.latest()
         if tel is not None:
-            age = time.monotonic() - tel.received_monotonic_s
+            age = time.monotonic() - max(tel.received_monotonic_s, self._stream_resumed_wall)
             if age > self.config.telemetry_timeout_s:
                 raise LinkError(
                     f"vehicle link lost: no telemetry for {age:.2f} s "
@@ -629,12 +677,12 @@ class StandRunner:
                 raise SafetyError("the vehicle disarmed by itself during the run")
         else:
             self._armed_lost_ticks = 0
+        return h
 
     def _battery_v(self) -> float:
         return float(self.vehicle.health().battery_v)
 
-    def _check_battery_hard(self) -> None:
-        v = self._battery_v()
+    def _check_battery_hard(self, v: float) -> None:
         lim = self.rig.limits
         if math.isfinite(v) and not lim.min_voltage_v <= v <= lim.max_voltage_v:
             raise SafetyError(f"battery {v:.2f} V outside the hard limits")

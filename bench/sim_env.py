@@ -26,7 +26,7 @@ from bench.rig import Rig
 from flight.errors import LinkTimeout
 
 _bus_names = itertools.count()
-LOCKSTEP_WAIT_S = 0.05
+LOCKSTEP_WAIT_S = 1.0
 """Wall time a lockstep sleep waits for the model to advance (a dropped link stops it)."""
 
 
@@ -44,21 +44,32 @@ class LockstepClock:
         self._period_s = frame_period_s
         self._next_frame_s = self.now()
         self._seen_s = self.now()
+        self._expect_s: float | None = None
 
     def now(self) -> float:
         # a float attribute read is atomic; taking the server's lock here would contend with the
         # physics thread on every poll
         return float(self._server.simulator.t_s)
 
+    def prepare(self, duration_s: float) -> None:
+        """The setpoint about to be sent advances the model by ``duration_s`` (lockstep)."""
+        self._server.lockstep_dt_s = duration_s
+        self._expect_s = self._seen_s + duration_s
+
     def sleep(self, duration_s: float) -> None:
-        """Wait until the model moved past the time seen at the end of the previous sleep (the
-        runner sends one setpoint before every sleep; it may already have been applied)."""
+        """Wait until the setpoint just sent has been applied (simulated time reached the expected
+        time; a dropped link stops the model, so give up after ``LOCKSTEP_WAIT_S``), then publish
+        the cell frames that fell due."""
+        expect = self._expect_s if self._expect_s is not None else self._seen_s + 1e-9
         deadline = time.monotonic() + LOCKSTEP_WAIT_S
         t = self.now()
-        while t <= self._seen_s + 1e-12 and time.monotonic() < deadline:
+        # the model advances in whole physics steps: accept anything within one step of it
+        tol = float(getattr(self._server.simulator, "dt_s", 0.0)) + 1e-6
+        while t < expect - tol and time.monotonic() < deadline:
             time.sleep(SPIN_S)
             t = self.now()
         self._seen_s = t
+        self._expect_s = None
         while self._next_frame_s <= t + 1e-9:
             self._stand.publish(self._period_s)
             self._next_frame_s += self._period_s
@@ -106,8 +117,9 @@ def stand_params(rig: Rig) -> Any:
 def make_simulator(rig: Rig, seed: int = 0) -> Any:
     from flight.sim import Simulator
 
-    # the clamped stand has no dynamics faster than the 20 ms rotor lag: 250 Hz physics suffices
-    return Simulator(stand_params(rig), stand="thrust", seed=seed, physics_hz=250.0)
+    # the clamped stand has no dynamics faster than the 20 ms rotor lag: 200 Hz physics suffices
+    # (and divides the runner's ticks exactly)
+    return Simulator(stand_params(rig), stand="thrust", seed=seed, physics_hz=200.0)
 
 
 def open_sim_session(

@@ -70,6 +70,15 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-record", action="store_true", help="start with recording off")
     parser.add_argument(
+        "--controller",
+        choices=("mrac", "baseline"),
+        default="mrac",
+        help="initial controller (default mrac; changeable in the page)",
+    )
+    parser.add_argument(
+        "--gain-set", default="hover", help="initial gain set of mrac (default hover)"
+    )
+    parser.add_argument(
         "--rate-hz", type=float, default=100.0, help="controller rate (default 100 Hz)"
     )
     parser.add_argument(
@@ -88,10 +97,12 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from groundstation.panels.app import GcsServer, check_bind
+    from groundstation.services.access import check_bind
+
+    check_bind(args.host, args.token)  # before the heavy imports: a refusal is instant
+    from groundstation.panels.app import GcsServer
     from groundstation.services.station import Station, StationConfig
 
-    check_bind(args.host, args.token)
     station = Station(
         StationConfig(
             connect_url=args.connect,

@@ -21,30 +21,19 @@ from typing import Any
 import viser
 from viser import _messages
 
-from flight.errors import ConfigError
 from groundstation.panels.common import ClientContext
 from groundstation.panels.control import ControlPanel, EmergencyStop, OwnershipPanel
 from groundstation.panels.health import HealthPanel
 from groundstation.panels.plots import PlotsPanel
 from groundstation.panels.scene import Airframe, ScenePanel, load_airframe
 from groundstation.panels.trajectories import TrajectoryPanel
+from groundstation.services.access import check_bind
 from groundstation.services.notifications import Notice
 from groundstation.services.station import Station
 
-LOOPBACK = ("127.0.0.1", "localhost", "::1")
 POSE_HZ = 20.0
 PLOT_HZ = 10.0
 TEXT_HZ = 4.0
-
-
-def check_bind(host: str, token: str | None) -> None:
-    """A non-loopback bind needs a token (viser has no authentication of its own)."""
-    if host not in LOOPBACK and not token:
-        raise ConfigError(
-            f"--host {host}: binding beyond loopback needs --token TOKEN (browsers must enter it)"
-        )
-    if token is not None and len(token) < 8:
-        raise ConfigError("--token: at least 8 characters expected")
 
 
 class ClientUi:

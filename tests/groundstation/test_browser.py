@@ -156,3 +156,38 @@ def test_second_browser_cannot_act_without_taking_control(
     finally:
         release_if_held(first)
         second.close()
+
+
+def test_share_link_is_refused(gcs: GcsServer) -> None:
+    from viser import _messages
+
+    handlers = gcs.server._websock_server._incoming_handlers[_messages.ShareUrlRequest]
+    assert handlers == [gcs._refuse_share]  # viser's own tunnel handler is gone
+    assert gcs.server.request_share_url() is None
+
+
+def test_access_token_is_asked_per_browser(browser: Any, tmp_path: Path) -> None:
+    station = Station(StationConfig(record_dir=tmp_path))
+    server = GcsServer(station, port=0, token="correct-horse-battery")
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.set_default_timeout(60_000)
+    try:
+        page.goto(server.url)
+        page.get_by_text("qrbp ground station: access token").wait_for(timeout=90_000)
+        assert page.get_by_role("button", name="EMERGENCY STOP").count() == 0
+        box = page.get_by_role("textbox").first
+        box.fill("wrong-token")
+        box.press("Enter")
+        page.get_by_role("button", name="Enter").click()
+        page.get_by_text("Wrong token").wait_for()
+        assert station.session.state().clients == ()  # not admitted: cannot take control
+        box.fill("correct-horse-battery")
+        box.press("Enter")
+        wait_until(lambda: box.input_value() == "correct-horse-battery", 10, "the token typed")
+        page.get_by_role("button", name="Enter").click()
+        page.get_by_role("button", name="EMERGENCY STOP").wait_for()
+        assert len(station.session.state().clients) == 1
+    finally:
+        page.close()
+        server.close()
+        station.close()

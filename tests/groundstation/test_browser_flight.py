@@ -87,7 +87,13 @@ def arm_and_start(page: Any, gcs: GcsServer) -> None:
         ),
     )
     page.get_by_role("button", name="Start").click()
-    wait_until(lambda: gcs.station.host.status().state == "RUNNING", 20, "the runner to fly")
+    host = gcs.station.host
+    wait_until(
+        lambda: host.status().state in ("RUNNING", "DISARMED", "ABORTED"),
+        20,
+        lambda: f"the runner to fly: {host.status()}",
+    )
+    assert host.status().state == "RUNNING", host.status().reason
 
 
 def test_hover_flown_while_the_plots_update(page: Any, gcs: GcsServer, tmp_path: Path) -> None:
@@ -116,7 +122,11 @@ def test_emergency_stop_disarms(page: Any, gcs: GcsServer) -> None:
     wait_until(lambda: gcs.station.connection.latest().est.pos_ned_m[2] < -0.2, 20, "lift-off")
     page.get_by_role("button", name="EMERGENCY STOP").click()
     wait_until(lambda: not gcs.station.connection.health().armed, 10, "the vehicle to disarm")
-    wait_until(lambda: gcs.station.host.status().state == "ABORTED", 10, "the runner to abort")
+    wait_until(
+        lambda: gcs.station.host.status().state == "ABORTED",
+        10,
+        lambda: f"the runner to abort: {gcs.station.host.status()}",
+    )
     page.get_by_text("Run: ABORTED").wait_for()
     page.get_by_text("vehicle force-disarmed").first.wait_for()
 

@@ -93,7 +93,7 @@ class Recovery:
     def describe(self) -> str:
         """One line for the CLI."""
         if self.complete:
-            return "complete"
+            return f"complete ({self.detail})" if self.detail else "complete"
         pct = 100.0 * self.bytes_used / max(self.bytes_total, 1)
         return (
             f"truncated: recovered {self.messages} messages from the first {self.bytes_used} of "

@@ -28,7 +28,7 @@ import pandas as pd
 from pyulog import ULog
 
 from flight.errors import LogFormatError
-from flight.log.table import LazyTopics, LogTable, euler_frame, first_present
+from flight.log.table import LazyTopics, LogTable, Recovery, euler_frame, first_present
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 
@@ -218,9 +218,22 @@ def read_ulog(path: str | Path) -> LogTable:
         "parser_output": captured.getvalue().strip(),
         "start_timestamp_us": start,
     }
+    corrupted = bool(getattr(ulog, "file_corruption", False))
+    size = path.stat().st_size
+    n_messages = sum(len(d.data["timestamp"]) for d in ulog.data_list)
+    recovery = Recovery(
+        not corrupted,
+        n_messages,
+        size,
+        size,
+        "pyulog skipped corrupted bytes"
+        if corrupted
+        else "ULog has no end marker: a cut at a message boundary is not detectable",
+    )
     return LogTable(
         path=path,
         format="ulog",
+        recovery=recovery,
         topics=topics,
         metadata=metadata,
         normalized_map=normalized_map,

@@ -135,10 +135,26 @@ def main() -> int:
         "--repeat", type=int, default=5, help="repeats for the ULog timings (best of)"
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--keep",
+        type=Path,
+        default=None,
+        metavar="FILE.mcap",
+        help="keep the generated flight there; if it exists, reuse it (no write figure)",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "hour.mcap"
-        write = generate_flight(path, args.minutes)
+        path = args.keep or Path(tmp) / "hour.mcap"
+        if args.keep is not None and args.keep.exists():
+            write = {
+                "messages": 0,
+                "write_s": 0.0,
+                "msg_per_s": 0.0,
+                "file_mb": path.stat().st_size / 1e6,
+                "mb_per_s": 0.0,
+            }
+        else:
+            write = generate_flight(path, args.minutes)
         first = open_and_plot(path, Path(tmp) / "hour.png")
         second = open_and_plot(path, Path(tmp) / "hour2.png")  # warm caches (imports, page cache)
     ulog = ulog_ratio(args.repeat)

@@ -340,6 +340,9 @@ class BatchSimulator:
 
     ``mass_scale``, ``inertia_scale``, ``aero_scale`` are arrays of N factors (or scalars).
     ``step(inputs, duration_s)`` takes (N, 4) arrays of U1..U4 (or N ActuatorInputs).
+    The vehicles are stepped in parallel threads (numba ``prange``); do not call ``step`` of two
+    batches from two Python threads at the same time (numba's default thread pool is not
+    re-entrant); one batch per process or thread at a time is fine.
     """
 
     def __init__(

@@ -85,6 +85,7 @@ def run_case(
         "vehicle": kind,
         "realtime_priority": priority,
         "termination": result.termination.name,
+        "reason": result.reason,
         "ticks": len(result.ticks),
         "wall_s": round(wall_s, 2),
         "lateness_p50_us": float(np.percentile(late_us, 50)),
@@ -132,11 +133,16 @@ def main(argv: list[str] | None = None) -> int:
             f"overruns {r['overruns']}/{r['ticks']}  controller p50 {r['controller_p50_us']:.0f} "
             f"us p99 {r['controller_p99_us']:.0f} us  ({r['termination']}, {r['wall_s']} s)"
         )
+        if r["termination"] not in ("COMPLETED", "LANDED_ON_REQUEST"):
+            print(f"        ended early: {r['reason']}")
     for r in rows:
         if r["rate_hz"] == 100.0:
             ok = float(r["lateness_p99_us"] or 0.0) < 1000.0
             prio = "normal" if r["realtime_priority"] is None else f"FIFO {r['realtime_priority']}"
-            print(f"target p99 < 1000 us at 100 Hz ({prio}): {'met' if ok else 'NOT met'}")
+            verdict = "met" if ok else "NOT met"
+            if r["termination"] not in ("COMPLETED", "LANDED_ON_REQUEST"):
+                verdict = "not measured (run ended early)"
+            print(f"target p99 < 1000 us at 100 Hz ({prio}): {verdict}")
     return 0
 
 

@@ -551,9 +551,9 @@ class ControllerRunner:
     def _enter_realtime(self) -> Callable[[], None]:
         """SCHED_FIFO for this process's threads if asked; returns how to undo it.
 
-        All threads, not only the loop: the loop needs the GIL, and a normal-priority thread
-        holding it (the telemetry receiver) would otherwise be preempted by other processes while
-        the loop waits (priority inversion). The loop thread gets ``prio``, the others
+        All Python threads, not only the loop: the loop needs the GIL, and a normal-priority
+        thread holding it (the telemetry receiver) would otherwise be preempted by other processes
+        while the loop waits (priority inversion). Threads started later keep normal priority. The loop thread gets ``prio``, the others
         ``prio - 1``; the GIL switch interval drops to 0.5 ms so a busy thread hands it over fast.
         Every thread sleeps most of the time, so this cannot starve the machine.
         """
@@ -561,11 +561,9 @@ class ControllerRunner:
         if prio is None or not hasattr(os, "sched_setscheduler"):
             return lambda: None
         me = threading.get_native_id()
-        tids = (
-            [int(t) for t in os.listdir("/proc/self/task")]
-            if os.path.isdir("/proc/self/task")
-            else [me]
-        )
+        # Python threads only: native worker pools (OpenBLAS, numba) may busy-wait and must not
+        # run above normal processes.
+        tids = sorted({t.native_id for t in threading.enumerate() if t.native_id} | {me})
         before: list[tuple[int, int, Any]] = []
         try:
             for tid in tids:

@@ -18,6 +18,9 @@ FAST_TICK_S = 0.05
 """Runner tick under --fast: each tick is one lockstep setpoint (20 Hz of simulated time, well
 above PX4's 2 Hz offboard minimum; 2.5 rotor time constants)."""
 
+SIM_OFFBOARD_LOSS_S = 3.0
+"""COM_OF_LOSS_T on the simulated vehicle: the offboard-loss failsafe runs on the wall clock, and
+a starved CI machine can pause this process for more than PX4's 1 s (hardware keeps 1 s)."""
 FAST_HOLD_TICK_S = 0.2
 """Under --fast, holds advance the lockstep model 0.2 s per setpoint (checks every 0.2 s of
 simulated time, below the 0.25 s stale limit)."""
@@ -309,7 +312,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             rig, plan, vehicle, sensor, clock, journal,
             operator=operator, recorder=recorder, csv_path=out / "samples.csv",
             config=RunnerConfig(tick_s=tick_s, arm=arm,
-                                hold_tick_s=FAST_HOLD_TICK_S if args.fast else None),
+                                hold_tick_s=FAST_HOLD_TICK_S if args.fast else None,
+                                offboard_loss_s=SIM_OFFBOARD_LOSS_S if args.sim else None),
             stop=stop, on_progress=bar.update,
         )  # fmt: skip
         holder["runner"] = runner

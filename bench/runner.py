@@ -98,6 +98,8 @@ class RunnerConfig:
     arm: bool = False
     param_timeout_s: float = 2.0
     offboard_lead_s: float = 0.5
+    offboard_loss_s: float | None = None
+    """COM_OF_LOSS_T for the run (default STAND_PARAMS: 1 s, PX4's default)."""
     hold_tick_s: float | None = None
     """Tick while holding the inputs (Settle, Wait, Sample); default ``tick_s``. ``--fast`` uses
     longer holds per lockstep setpoint (limits and cells are then checked per hold tick)."""
@@ -344,7 +346,10 @@ class StandRunner:
             raise SafetyError(
                 "arming needs an explicit user action: pass --arm (the props will spin)"
             )
-        for name, value in STAND_PARAMS.items():
+        wanted = dict(STAND_PARAMS)
+        if self.config.offboard_loss_s is not None:
+            wanted["COM_OF_LOSS_T"] = self.config.offboard_loss_s
+        for name, value in wanted.items():
             try:
                 self._saved_params[name] = self.vehicle.get_param(name, self.config.param_timeout_s)
             except QrbpError as err:
@@ -390,13 +395,17 @@ class StandRunner:
     def _safe_exit(self, reason: str) -> None:
         """Zero outputs, disarm, restore the parameter; each part even if another failed."""
         with contextlib.suppress(Exception):
+            zero_t = self.clock.now()
+            prepare = getattr(self.clock, "prepare", None)
+            if prepare is not None:
+                prepare(self.config.tick_s)
             for _ in range(3):
                 self._u = self._target = ActuatorInputs.zero()
                 self.vehicle.send_actuator_controls(self._u)
             if self.recorder is not None:
                 self.recorder.write("/command", self.clock.now() - self._t0, {"u": [0.0] * 4})
             if self._fault_t is not None and self._zero_latency_s is None:
-                self._zero_latency_s = max(self.clock.now() - self._fault_t, 0.0)
+                self._zero_latency_s = max(zero_t - self._fault_t, 0.0)
         if self._armed:
             try:
                 self.vehicle.disarm(force=True, timeout_s=1.0)

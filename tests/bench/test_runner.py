@@ -338,6 +338,18 @@ def test_acceptance_full_grids_match_eq_4_3_to_4_6(session, tmp_path) -> None:
     assert fit.inverse["U1"].valid_range[1] > 60
     assert fit.inverse["U2"].valid_range[0] < -0.9 and fit.inverse["U2"].valid_range[1] > 0.9
     assert fit.inverse["U4"].valid_range[1] > 0.25
+    # the hover profile flown with the fitted calibration tracks as well as with the default one
+    from bench.calib_file import write_calibration
+    from flight.simulate import run_simulation
+
+    calib = write_calibration(fit, rig.name, tmp_path, tmp_path / "j.jsonl", "test")
+    default = run_simulation("hover")
+    fitted = run_simulation("hover", controller_options={"calibration": calib})
+    assert fitted.status == default.status
+    rms_d, rms_f = default.rms_m(), fitted.rms_m()
+    (tmp_path / "hover.json").write_text(json.dumps({"default": rms_d, "fitted": rms_f}))
+    for axis in ("x", "y", "z"):
+        assert rms_f[axis] <= 1.25 * rms_d[axis] + 0.005, (axis, rms_d, rms_f)
 
 
 def test_zero_inputs_are_safe_after_close(session) -> None:

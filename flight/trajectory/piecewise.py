@@ -7,14 +7,17 @@ acceleration is zero inside segments (the velocity steps at the knots are the th
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from flight.errors import ConfigError
 from flight.types import Setpoint
+
+_ZERO3 = np.zeros(3)
 
 
 @dataclass(frozen=True)
@@ -33,6 +36,9 @@ class PiecewiseLinearTrajectory:
     pos_ned_m: NDArray[np.float64]
     yaw_rad: float = 0.0
     name: str = "piecewise"
+    # Derived in __post_init__ (lookup tables for the per-tick sample).
+    _knots_s: list[float] = field(init=False, repr=False, compare=False)
+    _slopes: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t_s, dtype=float)
@@ -49,21 +55,25 @@ class PiecewiseLinearTrajectory:
             raise ConfigError(f"trajectory {self.name!r}: knots must be finite numbers")
         object.__setattr__(self, "t_s", t - t[0])
         object.__setattr__(self, "pos_ned_m", p)
+        object.__setattr__(self, "_knots_s", (t - t[0]).tolist())
+        object.__setattr__(self, "_slopes", np.diff(p, axis=0) / np.diff(t)[:, None])
 
     @property
     def duration_s(self) -> float:
         return float(self.t_s[-1])
 
     def sample(self, t_s: float) -> Setpoint:
-        t = float(np.clip(t_s, 0.0, self.duration_s))
-        i = int(np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, self.t_s.size - 2))
-        t0, t1 = self.t_s[i], self.t_s[i + 1]
-        p0, p1 = self.pos_ned_m[i], self.pos_ned_m[i + 1]
-        vel = (p1 - p0) / (t1 - t0)
-        pos = p0 + vel * (t - t0)
-        if t_s >= self.duration_s or t_s < 0.0:
-            vel = np.zeros(3)
-        return Setpoint(t_s=float(t_s), pos_ned_m=pos, vel_ned_m_s=vel, yaw_rad=self.yaw_rad)
+        # Called once per controller tick: scalar min/max and bisect, not numpy on scalars.
+        duration_s = float(self.t_s[-1])
+        t = min(max(float(t_s), 0.0), duration_s)
+        last = self.t_s.size - 2
+        i = min(max(bisect.bisect_right(self._knots_s, t) - 1, 0), last)
+        t0 = self._knots_s[i]
+        vel = self._slopes[i]
+        pos = self.pos_ned_m[i] + vel * (t - t0)
+        if t_s >= duration_s or t_s < 0.0:
+            vel = _ZERO3
+        return Setpoint(t_s=float(t_s), pos_ned_m=pos, vel_ned_m_s=vel.copy(), yaw_rad=self.yaw_rad)
 
 
 def from_segments(

@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import heapq
 import itertools
+import math
 import random
 import selectors
 import socket
@@ -22,6 +23,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from struct import error as struct_error
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -215,3 +217,52 @@ def random_datagram(rng: random.Random) -> bytes:
     if rng.random() < 0.5:
         data[0] = 0xFD
     return bytes(data)
+
+
+_INT_RANGES = {
+    "uint8_t": (0, 2**8 - 1),
+    "int8_t": (-(2**7), 2**7 - 1),
+    "uint16_t": (0, 2**16 - 1),
+    "int16_t": (-(2**15), 2**15 - 1),
+    "uint32_t": (0, 2**32 - 1),
+    "int32_t": (-(2**31), 2**31 - 1),
+    "uint64_t": (0, 2**64 - 1),
+    "int64_t": (-(2**63), 2**63 - 1),
+}
+
+
+def _random_value(rng: random.Random, ftype: str) -> float | int:
+    if ftype in ("float", "double"):
+        return rng.choice(
+            [rng.uniform(-1e6, 1e6), rng.uniform(-2.0, 2.0), math.nan, math.inf, -math.inf, 0.0]
+        )
+    lo, hi = _INT_RANGES[ftype]
+    return rng.randint(lo, hi)
+
+
+def randomize_fields(rng: random.Random, msg: mavlink2.MAVLink_message) -> None:
+    """Give every numeric field of ``msg`` a random value of its type (NaN/inf included)."""
+    for name, ftype in zip(msg.fieldnames, msg.fieldtypes):
+        if ftype == "char":
+            continue
+        value = getattr(msg, name)
+        if isinstance(value, list | tuple):
+            setattr(msg, name, [_random_value(rng, ftype) for _ in value])
+        else:
+            setattr(msg, name, _random_value(rng, ftype))
+
+
+def valid_garbage(rng: random.Random) -> Mutator:
+    """A mutator re-encoding each message with random field values and a *valid* CRC."""
+
+    def mutate(data: bytes) -> bytes | None:
+        out = bytearray()
+        for m in decode_all(data):
+            randomize_fields(rng, m)
+            try:
+                out += encode(m, m.get_srcSystem(), m.get_srcComponent(), m.get_seq())
+            except (struct_error, OverflowError, ValueError):
+                continue
+        return bytes(out) or None
+
+    return mutate

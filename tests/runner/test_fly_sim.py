@@ -15,6 +15,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from flight.link import open_vehicle
@@ -31,7 +32,7 @@ from flight.runner.cli import build_controller
 from flight.trajectory.profiles import hover_profile
 from qrbp.cli import main as qrbp_main
 
-from .proxy import UdpProxy, fuzz_bytes, random_datagram, rewrite_fields
+from .proxy import UdpProxy, fuzz_bytes, random_datagram, rewrite_fields, valid_garbage
 
 pytestmark = pytest.mark.slow
 
@@ -284,27 +285,42 @@ def test_position_jump_in_telemetry(server, proxy, vehicle):
 
 
 def test_random_and_mutated_bytes_cause_no_crash_or_hang(server, proxy, vehicle):
-    """3 s of random datagrams and corrupted copies of real ones towards the runner's link."""
+    """Towards the runner's link, for a bounded time: (1) 1.5 s of random datagrams plus 20 % of
+    the real ones corrupted (bit flips, cuts, splices: bad CRCs) -- the flight goes on; (2) 1.5 s
+    of well-formed messages with random field values (valid CRC: NaN, huge numbers, random
+    modes) -- the runner aborts safely. No crash, no hang, and the link still works after."""
     rng = random.Random(1)
-    runner = make_runner(vehicle, hold_s=2.0)
+    runner = make_runner(vehicle, hold_s=10.0)
     start_flying(runner)
 
     def corrupt(data: bytes) -> bytes:
         return fuzz_bytes(rng, data) if rng.random() < 0.2 else data
 
-    proxy.to_client.mutate = corrupt
-    t_end = time.monotonic() + 3.0
+    sent = _inject_for(proxy, rng, corrupt, 1.5)
+    assert runner.state is RunnerState.RUNNING, runner.status().reason  # garbage was dropped
+    sent += _inject_for(proxy, rng, valid_garbage(rng), 1.5)
+    proxy.to_client.mutate = None
+    result = finish(runner, timeout_s=30.0)
+    assert sent > 200
+    assert result.termination is not Termination.ERROR, result.reason
+    assert result.state is RunnerState.ABORTED and result.outputs_zeroed
+    wait_vehicle_safe(server)
+    # the link survived: fresh telemetry still arrives and is valid
+    time.sleep(0.3)
+    tel = vehicle.latest()
+    assert tel is not None and time.monotonic() - tel.received_monotonic_s < 0.2
+    assert np.all(np.isfinite(tel.est.pos_ned_m))
+
+
+def _inject_for(proxy, rng, mutate, seconds: float) -> int:
+    proxy.to_client.mutate = mutate
+    t_end = time.monotonic() + seconds
     sent = 0
-    while time.monotonic() < t_end and not runner.state.final:
+    while time.monotonic() < t_end:
         proxy.inject_to_client(random_datagram(rng))
         sent += 1
         time.sleep(0.002)
-    proxy.to_client.mutate = None
-    result = finish(runner, timeout_s=30.0)
-    assert sent > 100
-    # the flight may finish or abort safely; either way the process is alive and the vehicle safe
-    assert result.state.final
-    wait_vehicle_safe(server, proxy)
+    return sent
 
 
 def _drop_types(types: set[str]):

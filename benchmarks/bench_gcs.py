@@ -150,19 +150,29 @@ class FloodVehicle:
         self.sock.close()
 
 
+SENT = {"bytes": 0, "frames": 0}
+"""Bytes and websocket messages the server sent (all browsers; the benchmark opens one)."""
+
+
+def count_server_sends() -> None:
+    """Count what viser's websocket server sends (its browser client reads the socket in a
+    worker, out of Playwright's sight, so the count is taken at the sending end)."""
+    from websockets.asyncio.server import ServerConnection
+
+    original = ServerConnection.send
+
+    async def send(self: Any, message: Any, *args: Any, **kwargs: Any) -> None:
+        SENT["bytes"] += len(message)
+        SENT["frames"] += 1
+        await original(self, message, *args, **kwargs)
+
+    ServerConnection.send = send  # type: ignore[method-assign]
+
+
 def open_page(browser: Any, url: str) -> tuple[Any, dict[str, int]]:
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     page.set_default_timeout(90_000)
-    received = {"bytes": 0, "frames": 0}
-
-    def on_ws(ws: Any) -> None:
-        def on_frame(payload: Any) -> None:
-            received["bytes"] += len(payload)
-            received["frames"] += 1
-
-        ws.on("framereceived", on_frame)
-
-    page.on("websocket", on_ws)
+    received = SENT
     page.goto(url)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for()
     return page, received
@@ -327,6 +337,7 @@ def main() -> int:
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
 
+    count_server_sends()
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
         try:

@@ -150,6 +150,8 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.plot is not None and args.plot.suffix.lower() != ".png":
+        raise ConfigError(f"--plot {args.plot}: expected a .png file name")
     if args.monte_carlo is not None:
         return _run_monte_carlo(args)
     out: Path | None = args.out

@@ -118,19 +118,24 @@ def adaptive_rate(
 ) -> Mat:
     """``dK/dt = -Gamma phi e^T P B`` with the robust options applied.
 
-    Shapes: k (N, m), gamma (N, N), phi (N,), e (n,), p (n, n), b (n, m). The control law using
-    K must be ``u = K^T phi`` (+ terms that do not depend on K).
+    Shapes: k (N, m), gamma (N, N) or its diagonal (N,), phi (N,), e (n,), p (n, n), b (n, m).
+    The control law using K must be ``u = K^T phi`` (+ terms that do not depend on K).
     """
     epb = e @ p @ b  # (m,)
-    rate = -gamma @ np.outer(phi, epb)
+    if gamma.ndim == 1:  # diagonal Gamma given as its diagonal (the controllers' fast path)
+        rate = -(gamma * phi)[:, None] * epb[None, :]
+    else:
+        rate = -gamma @ np.outer(phi, epb)
     if robust.e_modification:
-        rate = rate - robust.e_mod_sigma * float(np.linalg.norm(epb)) * (gamma @ k)
+        g_k = gamma[:, None] * k if gamma.ndim == 1 else gamma @ k
+        rate = rate - robust.e_mod_sigma * float(np.linalg.norm(epb)) * g_k
     if robust.dead_zone:
         rate = rate * dead_zone_factor(
             float(np.linalg.norm(e)), robust.dead_zone_e0, robust.dead_zone_delta
         )
     if robust.projection:
-        rate = project(k, rate, gamma, robust.projection_bound, robust.projection_tolerance)
+        g_full = np.diag(gamma) if gamma.ndim == 1 else gamma
+        rate = project(k, rate, g_full, robust.projection_bound, robust.projection_tolerance)
     return np.asarray(rate, dtype=float)
 
 

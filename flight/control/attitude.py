@@ -17,6 +17,7 @@ about the body axes x^J and z^J. qrbp therefore
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -29,10 +30,15 @@ Mat = NDArray[np.float64]
 BIPLANE_PSI_MAX_RAD = 0.35
 
 
+@functools.lru_cache(maxsize=16)
 def heading_rotation(heading_rad: float) -> Mat:
-    """R_z(heading): vectors of the heading frame (forward, right, down) -> NED."""
+    """R_z(heading): vectors of the heading frame (forward, right, down) -> NED.
+
+    Cached (the heading set point rarely changes); the returned array is read-only."""
     c, s = math.cos(heading_rad), math.sin(heading_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    out = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    out.setflags(write=False)
+    return out
 
 
 def commanded_rotation(

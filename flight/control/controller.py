@@ -44,7 +44,7 @@ from flight.control.attitude import (
 )
 from flight.control.gains import GainSet, Limits
 from flight.control.linalg import common_lyapunov_p, lyapunov_p
-from flight.control.mixer import MixerGeometry, pixhawk_wrench, rotor_thrusts
+from flight.control.mixer import MixerGeometry, pixhawk_wrench
 from flight.control.mode_switch import QUAD, ModeState, next_mode
 from flight.control.output_mrac import (
     OutputMracParams,
@@ -53,8 +53,15 @@ from flight.control.output_mrac import (
     output_mrac_step,
 )
 from flight.control.thrust_maps import Calibration
-from flight.model.frames import longitudinal_pitch_rad, quat_to_rotation
-from flight.types import ControllerOutput, Setpoint, StateEstimate
+from flight.model.frames import quat_to_rotation
+from flight.types import (
+    U1_RANGE,
+    U_MOMENT_RANGE,
+    ActuatorInputs,
+    ControllerOutput,
+    Setpoint,
+    StateEstimate,
+)
 
 Mat = NDArray[np.float64]
 GRAVITY = lon.GRAVITY_M_S2
@@ -85,6 +92,10 @@ class ControllerParams:
     dyn_p: Mat
     dyn_gamma: Mat
     k_p_kin: Mat
+    mixer_inverse: Mat
+    """M^-1 of eq. 3.89 (precomputed)."""
+    b_kin_inverses: tuple[Mat, Mat]
+    """eq. 3.77, 3.78 for modes 1 and 2 (precomputed)."""
     adaptation: bool = True
     robust: RobustOptions = NO_ROBUST
     rate_hz: float = 100.0
@@ -162,13 +173,18 @@ def design(
         lat_a_ref=lat_a_ref,
         lat_b=np.array([[0.0], [1.0 / mass_kg]]),
         lat_p=lat_p,
-        lat_gamma=np.diag(np.append(la.gamma_lat, la.gamma_lat_bias)),
+        lat_gamma=np.append(la.gamma_lat, la.gamma_lat_bias),  # diagonal
         lat_theta_hat=theta_hat,
         dyn_b=dyn_b,
         dyn_b_inv=np.asarray(np.linalg.inv(dyn_b), dtype=np.float64),
         dyn_p=dyn_p,
-        dyn_gamma=np.diag(la.gamma_dyn),
+        dyn_gamma=np.asarray(la.gamma_dyn, dtype=np.float64),  # diagonal
         k_p_kin=np.diag([la.k_p_kin_phi, la.k_p_kin_psi]),
+        mixer_inverse=np.asarray(np.linalg.inv(geometry.matrix()), dtype=np.float64),
+        b_kin_inverses=(
+            lat.b_kin_inverse(1, la.theta_trim_biplane_rad),
+            lat.b_kin_inverse(QUAD, la.theta_trim_biplane_rad),
+        ),
         adaptation=adaptation,
         robust=robust,
         rate_hz=rate_hz,
@@ -191,6 +207,10 @@ class _Frame:
 def _frame(est: StateEstimate, sp: Setpoint) -> _Frame:
     rot = quat_to_rotation(est.q_wxyz)
     h = heading_rotation(sp.yaw_rad)
+    # longitudinal pitch of the nose in the heading's vertical plane (= frames.
+    # longitudinal_pitch_rad, without a second quaternion -> matrix conversion)
+    forward = rot[0, 0] * h[0, 0] + rot[1, 0] * h[1, 0]
+    theta = math.atan2(-rot[2, 0], forward)
     return _Frame(
         rot=rot,
         pos_err=h.T @ (np.asarray(est.pos_ned_m) - np.asarray(sp.pos_ned_m)),
@@ -198,7 +218,7 @@ def _frame(est: StateEstimate, sp: Setpoint) -> _Frame:
         acc_cmd=h.T @ np.asarray(sp.acc_ned_m_s2),
         vel=h.T @ np.asarray(est.vel_ned_m_s),
         heading=h,
-        theta_rad=longitudinal_pitch_rad(est.q_wxyz, sp.yaw_rad),
+        theta_rad=theta,
     )
 
 
@@ -242,6 +262,22 @@ def _limit_tilt(
     return f_x * k, f_y * k
 
 
+def _clip_inputs(u: ActuatorInputs) -> tuple[ActuatorInputs, list[str]]:
+    """Clip to the Pixhawk's ranges (flight.types) and name what was clipped (pure Python:
+    four scalars, np.clip costs more than the rest of the tick's mixing)."""
+    lo1, hi1 = U1_RANGE
+    lo, hi = U_MOMENT_RANGE
+    vals = (u.u1, u.u2, u.u3, u.u4)
+    bounds = ((lo1, hi1), (lo, hi), (lo, hi), (lo, hi))
+    out = [min(b_hi, max(b_lo, v)) for v, (b_lo, b_hi) in zip(vals, bounds)]
+    names = [n for n, v, c in zip(("u1", "u2", "u3", "u4"), vals, out) if v != c]
+    return ActuatorInputs(*out), names
+
+
+def _norm(a: Mat) -> float:
+    return math.sqrt(float(np.vdot(a, a)))
+
+
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -268,7 +304,7 @@ def step(
     # 2. longitudinal MRAC on the tracking errors
     e_theta = _wrap(fr.theta_rad - state.theta_cmd_rad)
     lim = g.limits.position_error_max_m
-    pos_err = np.clip(fr.pos_err, -lim, lim)  # command limit, see gains.Limits
+    pos_err = [max(-lim, min(lim, float(v))) for v in fr.pos_err]  # command limit: gains.Limits
     if attitude_only:  # position control off (Sec. 4.3.4)
         x_p = np.array([e_theta, omega[1], 0.0, 0.0, 0.0, 0.0])
     else:
@@ -358,7 +394,7 @@ def step(
     r_cmd = commanded_rotation(mode, theta_cmd, psi_cmd, phi_cmd, sp.yaw_rad)
     e_att = rotation_error(r_cmd, fr.rot)
     force_ned = fr.heading @ np.array([f_fwd, f_right, -f_upc])
-    force_norm = float(np.linalg.norm(force_ned))
+    force_norm = _norm(force_ned)
     if force_norm > 1e-9:
         cos_tilt = float(fr.rot[:, 0] @ force_ned) / force_norm
         tilt_err = math.acos(max(-1.0, min(1.0, cos_tilt)))
@@ -368,7 +404,7 @@ def step(
 
     # 5. rate loop (eq. 3.76-3.88)
     rl = la.quad if mode == QUAD else la.biplane
-    bk_inv = lat.b_kin_inverse(mode, la.theta_trim_biplane_rad)
+    bk_inv = params.b_kin_inverses[mode - 1]
     ang_err = np.array([e_att[0], e_att[2]])
     ang_rate_cmd = np.array([phi_rate_cmd, 0.0])
     rates = np.array([omega[0], omega[2]])
@@ -407,16 +443,11 @@ def step(
         thrust, moment_y, params.geometry.l_m, -e_theta, g.longitudinal.split_theta_max_rad
     )
     wrench_j = np.array([t_upper, t_lower, moments_xz[0], moments_xz[1]])
-    rotors = rotor_thrusts(params.geometry, wrench_j)
+    rotors = params.mixer_inverse @ wrench_j  # eq. 3.89
     t_tot, mxp, myp, mzp = pixhawk_wrench(params.geometry, wrench_j)
     inputs, flagged = params.calibration.u_from_wrench(t_tot, mxp, myp, mzp)
-    clipped = inputs.clipped()
-    saturated = list(flagged)
-    saturated += [
-        n
-        for n, a, b in zip(("u1", "u2", "u3", "u4"), inputs.as_array(), clipped.as_array())
-        if a != b
-    ]
+    clipped, clip_names = _clip_inputs(inputs)
+    saturated = list(flagged) + clip_names
     per_rotor_max = params.rotor_thrust_max_n
     if float(rotors.min()) < 0.0 or float(rotors.max()) > per_rotor_max:
         saturated.append("rotor_thrust")
@@ -454,10 +485,10 @@ def step(
         "moment_z_nm": float(moments_xz[1]),
         "t_upper_n": t_upper,
         "t_lower_n": t_lower,
-        "e_long_norm": float(np.linalg.norm(e_long)),
-        "k_long_norm": float(np.linalg.norm(long_state.k_tilde)),
-        "k_lat_norm": float(np.linalg.norm(lat_k)),
-        "k_dyn_norm": float(np.linalg.norm(k_dyn)),
+        "e_long_norm": _norm(e_long),
+        "k_long_norm": _norm(long_state.k_tilde),
+        "k_lat_norm": _norm(lat_k),
+        "k_dyn_norm": _norm(k_dyn),
     }
     return new_state, ControllerOutput(clipped, tuple(saturated)), diagnostics
 

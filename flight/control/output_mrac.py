@@ -53,7 +53,7 @@ class OutputMracParams:
     a_ref: Mat
     p_y: Mat
     gamma: Mat
-    """(m+N, m+N) = blockdiag(Gamma_LQR, Gamma_Theta)."""
+    """(m+N, m+N) = blockdiag(Gamma_LQR, Gamma_Theta), or its diagonal (m+N,) when diagonal."""
     robust: RobustOptions = NO_ROBUST
 
     @property
@@ -96,6 +96,8 @@ class OutputMracParams:
         gamma = np.zeros((m + n_reg, m + n_reg))
         gamma[:m, :m] = g_lqr
         gamma[m:, m:] = g_th
+        if np.count_nonzero(gamma - np.diag(np.diag(gamma))) == 0:
+            gamma = np.diag(gamma).copy()  # diagonal: kept as its diagonal (fast path)
         return OutputMracParams(a, b, b_ref, c, k, a_ref, p_y, gamma, robust)
 
 

@@ -117,6 +117,7 @@ class MavsdkVehicle:
         self._last_heartbeat_s = -math.inf
         self._odometry_times: deque[float] = deque()
         self._param_is_int: dict[str, bool] = {}
+        self._texts: deque[str] = deque(maxlen=20)
         self._connected = False
         self._closed = False
 
@@ -196,6 +197,7 @@ class MavsdkVehicle:
             self._watch(tel.subscribe_health(), self._on_health),
             self._watch(tel.subscribe_battery(), self._on_battery),
             self._watch(self._plugins["direct"].subscribe_message("HEARTBEAT"), self._on_heartbeat),
+            self._watch(tel.subscribe_status_text(), self._on_status_text),
         ]
         self._tasks = [asyncio.ensure_future(w) for w in watchers]
         # subscriptions report changes; read the current values once
@@ -287,6 +289,9 @@ class MavsdkVehicle:
     def _on_mode(self, mode: Any) -> None:
         with self._lock:
             self._mode = MAVSDK_MODES.get(getattr(mode, "name", ""), FlightMode.UNKNOWN)
+
+    def _on_status_text(self, status: Any) -> None:
+        self._texts.append(str(status.text))
 
     def _on_health(self, health: Any) -> None:
         self._health = health
@@ -483,3 +488,13 @@ class MavsdkVehicle:
 
     def clear_mission(self, timeout_s: float = 5.0) -> None:
         self._run(self._plugin("mission_raw").clear_mission(), timeout_s, "mission clear")
+
+    # ----- extras (not in the protocol; the pymavlink backend has them too) --------------------
+
+    def start_mission(self, timeout_s: float = 3.0) -> None:
+        """Switch to MISSION and wait for the heartbeat to show it."""
+        self.set_mode(FlightMode.MISSION, timeout_s)
+
+    def status_texts(self) -> list[str]:
+        """The last STATUSTEXT messages of the vehicle (newest last)."""
+        return list(self._texts)

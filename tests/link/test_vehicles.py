@@ -207,3 +207,15 @@ def test_px4_sitl_style_vehicle_sends_first_and_the_client_listens(backend: str)
             v.disarm()
         finally:
             v.close()
+
+
+def test_mavsdk_starts_a_mission_and_reads_status_texts() -> None:
+    sim = StandInSimulator(physics_hz=250.0)
+    with open_vehicle("sim:?speed=2", backend="mavsdk", simulator=sim) as v:
+        v.connect(timeout_s=10)
+        v.upload_mission([MissionItem(0.0, 0.0, -0.5)])
+        v.arm()
+        v.start_mission()
+        assert v.health().mode == FlightMode.MISSION
+        assert _wait(lambda: any("Armed" in t for t in v.status_texts()), 3.0)
+        v.set_mode(FlightMode.LAND)

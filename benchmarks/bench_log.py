@@ -83,12 +83,13 @@ def generate_flight(path: Path, minutes: float, rate_hz: float = 100.0) -> dict[
 
 
 def open_and_plot(path: Path, out: Path) -> dict[str, float]:
-    t0 = time.perf_counter()
+    """Wall and CPU seconds (CPU: all threads of this process; less sensitive to a busy machine)."""
+    c0, t0 = time.process_time(), time.perf_counter()
     log = read_log(path)
     t1 = time.perf_counter()
     plot(log, "flight", out)
-    t2 = time.perf_counter()
-    return {"open_s": t1 - t0, "plot_s": t2 - t1, "open_and_plot_s": t2 - t0}
+    c2, t2 = time.process_time(), time.perf_counter()
+    return {"open_s": t1 - t0, "plot_s": t2 - t1, "open_and_plot_s": t2 - t0, "cpu_s": c2 - c0}
 
 
 def best_of(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]

@@ -182,7 +182,7 @@ def main() -> int:
     )
     for name, r in (("first", first), ("warm", second)):
         print(
-            f"open + plot flight preset ({name}): {r['open_and_plot_s']:.2f} s (open {r['open_s']:.2f} s, plot {r['plot_s']:.2f} s; target < 2 s)"
+            f"open + plot flight preset ({name}): {r['open_and_plot_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU (open {r['open_s']:.2f} s, plot {r['plot_s']:.2f} s; target < 2 s)"
         )
     for name, r in ulog.items():
         print(

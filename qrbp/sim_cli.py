@@ -54,6 +54,13 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--dt", type=float, default=0.01, metavar="S", help="lockstep period per setpoint (0.01)"
     )
+    parser.add_argument(
+        "--step",
+        type=float,
+        default=0.004,
+        metavar="S",
+        help="real-time physics step, also the finest telemetry period (0.004; 0.0025 for 400 Hz)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
     parser.add_argument("--signing-key", metavar="HEX", help="MAVLink 2 signing key, 64 hex chars")
     parser.add_argument("--params", metavar="FILE", help="JSON file the parameters persist in")
@@ -107,6 +114,8 @@ def _build_server(args: argparse.Namespace) -> Any:
         raise ConfigError(f"--dt {args.dt}: expected a positive period in seconds")
     if not (args.speed > 0):
         raise ConfigError(f"--speed {args.speed}: expected a positive factor")
+    if not (0.0005 <= args.step <= 0.05):
+        raise ConfigError(f"--step {args.step}: expected 0.0005..0.05 s")
     if args.can is not None and args.stand != "thrust":
         raise ConfigError(f"--can {args.can}: load cells exist only with --stand thrust")
     for url in args.url or ():
@@ -122,6 +131,7 @@ def _build_server(args: argparse.Namespace) -> Any:
         signing_key=key,
         param_file=args.params,
         lockstep_dt_s=args.dt,
+        step_s=args.step,
     )
 
 
@@ -133,6 +143,7 @@ def _describe(server: Any, args: argparse.Namespace) -> dict[str, Any]:
         "lockstep": server.lockstep,
         "speed": server.speed,
         "lockstep_dt_s": server.lockstep_dt_s,
+        "step_s": server.step_s,
         "seed": args.seed,
         "signed": args.signing_key is not None,
         "params": args.params,

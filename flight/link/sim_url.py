@@ -1,6 +1,6 @@
 """``sim:`` URLs: an in-process simulated vehicle served on a free loopback port.
 
-``sim:?stand=thrust&lockstep=1&speed=2&seed=3&dt=0.0025&signing_key=HEX`` starts a
+``sim:?stand=thrust&lockstep=1&speed=2&seed=3&dt=0.0025&step=0.0025&signing_key=HEX`` starts a
 :class:`~flight.link.sim_vehicle.SimVehicleServer` around ``flight.sim.Simulator`` listening on
 ``udpin:127.0.0.1:<free port>``; the client then talks to it over real loopback MAVLink.
 """
@@ -29,6 +29,7 @@ class SimOptions:
     seed: int = 0
     lockstep_dt_s: float = 0.01
     signing_key: bytes | None = None
+    step_s: float = 0.004
 
 
 def _bool(url: LinkUrl, key: str, text: str) -> bool:
@@ -52,7 +53,7 @@ def _number(url: LinkUrl, key: str, text: str, positive: bool = True) -> float:
 def sim_options(url: LinkUrl) -> SimOptions:
     """Options of a parsed ``sim:`` URL (raises :class:`ConfigError` naming the bad key)."""
     opts = dict(url.options)
-    known = {"stand", "lockstep", "speed", "seed", "dt", "signing_key"}
+    known = {"stand", "lockstep", "speed", "seed", "dt", "step", "signing_key"}
     unknown = sorted(set(opts) - known)
     if unknown:
         raise ConfigError(
@@ -72,6 +73,7 @@ def sim_options(url: LinkUrl) -> SimOptions:
         seed=int(seed_text),
         lockstep_dt_s=_number(url, "dt", opts.get("dt", "0.01")),
         signing_key=parse_signing_key(key) if key else None,
+        step_s=_number(url, "step", opts.get("step", "0.004")),
     )
 
 
@@ -104,5 +106,6 @@ def start_sim_server(
         signing_key=opts.signing_key,
         param_file=param_file,
         lockstep_dt_s=opts.lockstep_dt_s,
+        step_s=opts.step_s,
     )
     return server.start()

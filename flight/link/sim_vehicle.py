@@ -11,7 +11,9 @@ Clocks
 *Simulated time* is the flight model's ``t_s``; every telemetry timestamp is simulated time.
 
 - Real time (``lockstep=False``): simulated time follows the wall clock times ``speed``; the model is
-  stepped every :data:`STEP_S` of simulated time with the inputs of the current mode.
+  stepped every ``step_s`` of simulated time (default :data:`STEP_S`) with the inputs of the current
+  mode; state streams go out at most once per step, so ask for ``step_s=0.0025`` to give a 400 Hz
+  controller a new sample every tick.
 - Lockstep (``lockstep=True``): **while the vehicle is disarmed or in OFFBOARD, simulated time
   advances only when an offboard setpoint arrives (SET_ACTUATOR_CONTROL_TARGET, SET_ATTITUDE_TARGET
   or SET_POSITION_TARGET_LOCAL_NED): each one advances it by exactly ``lockstep_dt_s`` (default
@@ -182,6 +184,8 @@ class SimVehicleServer:
         Simulated time each offboard setpoint advances in lockstep.
     home:
         Geodetic origin of local NED (PX4 SITL's default).
+    step_s:
+        Physics step of the real-time clock (and the finest state-stream period).
     """
 
     def __init__(
@@ -196,11 +200,14 @@ class SimVehicleServer:
         param_file: str | Path | None = None,
         lockstep_dt_s: float = 0.01,
         home: GeoOrigin = PX4_SITL_HOME,
+        step_s: float = STEP_S,
     ) -> None:
         if not (speed > 0 and math.isfinite(speed)):
             raise ConfigError(f"speed: expected a positive number, got {speed!r}")
         if not lockstep_dt_s > 0:
             raise ConfigError(f"lockstep_dt_s: expected > 0, got {lockstep_dt_s!r}")
+        if not 0.0005 <= step_s <= 0.05:
+            raise ConfigError(f"step_s: expected 0.0005..0.05 s, got {step_s!r}")
         if not urls:
             raise ConfigError("urls: expected at least one link URL")
         self.simulator = simulator
@@ -210,6 +217,7 @@ class SimVehicleServer:
         self.lockstep = lockstep
         self.speed = float(speed)
         self.lockstep_dt_s = float(lockstep_dt_s)
+        self.step_s = float(step_s)
         self.home = home
         self.stand = str(getattr(simulator, "stand", "free"))
         self.params = ParamStore(param_file)
@@ -381,7 +389,7 @@ class SimVehicleServer:
     def _idle_timeout(self) -> float:
         if self._setpoint_driven():
             return 0.02
-        return max(0.0, min(STEP_S / self.speed, 0.02))
+        return max(0.0, min(self.step_s / self.speed, 0.02))
 
     def _advance_clock(self) -> None:
         now = time.monotonic()
@@ -393,9 +401,9 @@ class SimVehicleServer:
         if target - self._sim_t() > MAX_LAG_S:
             self.overruns += 1
             self._anchor = (now, self._sim_t())
-            target = self._sim_t() + STEP_S
-        while self._sim_t() + STEP_S * 0.5 <= target and not self._stop.is_set():
-            self._step(STEP_S)
+            target = self._sim_t() + self.step_s
+        while self._sim_t() + self.step_s * 0.5 <= target and not self._stop.is_set():
+            self._step(self.step_s)
 
     def _step(self, dt_s: float) -> None:
         """One physics step with the current mode's inputs, then the state streams due."""

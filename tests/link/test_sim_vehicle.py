@@ -504,3 +504,16 @@ def test_mission_with_a_local_frame_is_refused(client: RawClient) -> None:
 def test_request_message_of_an_unknown_id_is_denied(client: RawClient) -> None:
     ack = client.command(CMD.MAV_CMD_REQUEST_MESSAGE, 397)  # COMPONENT_METADATA: not served
     assert ack is not None and ack.result == CMD.MAV_RESULT_DENIED
+
+
+def test_a_finer_physics_step_gives_400_hz_odometry() -> None:
+    with SimVehicleServer(
+        StandInSimulator(physics_hz=2000.0), ["udpin:127.0.0.1:0"], step_s=0.0025
+    ) as srv:
+        c = RawClient(srv.ports[0])
+        c.command(CMD.MAV_CMD_SET_MESSAGE_INTERVAL, CMD.MAVLINK_MSG_ID_ODOMETRY, 2500)
+        c.collect(0.2)
+        stamps = [m.time_usec for m in c.collect(0.5) if m.get_type() == "ODOMETRY"]
+        assert len(stamps) > 40
+        assert np.median(np.diff(stamps)) == pytest.approx(2500, abs=1)  # one per 2.5 ms step
+        c.close()

@@ -67,13 +67,15 @@ class StartConfig:
     PX4 refuses OFFBOARD unless setpoints arrive faster than 2 Hz; ``preroll_s`` of zero-thrust
     actuator controls at the loop rate precede the request. The vehicle's reported mode may lag
     the acknowledgement by one heartbeat; leaving OFFBOARD for longer than ``mode_grace_s`` ends
-    the flight.
+    the flight. The flight area is the box spanned by the trajectory (relative to the start point)
+    grown by ``fence_margin_m`` on every side; leaving it aborts. (A tracking-error limit would
+    abort the thesis's own 6 m step of the forward flight, whose error is the step itself.)
     """
 
     preroll_s: float = 0.5
     mode_timeout_s: float = 3.0
     mode_grace_s: float = 1.5
-    max_tracking_error_m: float = 5.0
+    fence_margin_m: float = 3.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -619,6 +621,7 @@ class ControllerRunner:
             raise _Abort(Termination.WATCHDOG, "no telemetry at OFFBOARD start")
         origin = np.asarray(t0.telemetry.est.pos_ned_m, dtype=float).copy()
         self._origin = (float(origin[0]), float(origin[1]), float(origin[2]))
+        fence = self._fence(origin)
         self._controller.reset(t0.telemetry.est)
         ref = _Reference(_Phase.TRAJECTORY)
         last_u = ActuatorInputs.zero()
@@ -647,7 +650,7 @@ class ControllerRunner:
             saturated: tuple[str, ...] = ()
             diagnostics: dict[str, float] = {}
             if decision.use_sample and est is not None:
-                self._check_envelope(est, sp)
+                self._check_fence(est, fence)
                 c0 = time.perf_counter()
                 out = self._controller.update(est, sp)
                 compute_s = time.perf_counter() - c0
@@ -798,13 +801,25 @@ class ControllerRunner:
             u = ActuatorInputs(u.u1 * f, u.u2 * f, u.u3 * f, u.u4 * f)
         return u
 
-    def _check_envelope(self, est: StateEstimate, sp: Setpoint) -> None:
-        err_m = float(np.linalg.norm(np.asarray(est.pos_ned_m) - np.asarray(sp.pos_ned_m)))
-        if err_m > self.start_cfg.max_tracking_error_m:
+    def _fence(self, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) NED corners of the flight area: trajectory box + margin, absolute."""
+        n = max(2, int(self._trajectory.duration_s * 20) + 1)
+        times = np.linspace(0.0, self._trajectory.duration_s, n)
+        pts = np.array(
+            [np.asarray(self._trajectory.sample(t).pos_ned_m, dtype=float) for t in times]
+        )
+        margin = self.start_cfg.fence_margin_m
+        return origin + pts.min(axis=0) - margin, origin + pts.max(axis=0) + margin
+
+    def _check_fence(self, est: StateEstimate, fence: tuple[np.ndarray, np.ndarray]) -> None:
+        pos = np.asarray(est.pos_ned_m, dtype=float)
+        low, high = fence
+        if np.any(pos < low) or np.any(pos > high):
             raise _Abort(
                 Termination.WATCHDOG,
-                f"tracking error {err_m:.2f} m beyond the limit "
-                f"{self.start_cfg.max_tracking_error_m:g} m",
+                f"left the flight area: position {np.array2string(pos, precision=2)} m outside "
+                f"[{np.array2string(low, precision=2)}, {np.array2string(high, precision=2)}] "
+                f"(trajectory box + {self.start_cfg.fence_margin_m:g} m)",
             )
 
     def _landed_by_vehicle(self, ref: _Reference, tel: Telemetry | None) -> bool:

@@ -243,3 +243,19 @@ def test_attitude_command_is_kept_through_hold_and_landing(vehicle):
     assert result.termination is Termination.COMPLETED
     landing = [t for t in result.ticks if t.state == "LANDING"]
     assert landing and all(t.setpoint.attitude_cmd_rad == (0.0, 1.5708, 0.0) for t in landing)
+
+
+class _FullThrust(AltitudeController):
+    def update(self, est, sp):
+        from flight.types import ControllerOutput
+
+        return ControllerOutput(ActuatorInputs(1.0, 0.0, 0.0, 0.0))
+
+
+def test_leaving_the_flight_area_aborts(vehicle):
+    result = fly(make(vehicle, controller=_FullThrust(), traj=hover_profile(0.5, 1.0, 10.0)))
+    assert result.termination is Termination.WATCHDOG and "left the flight area" in result.reason
+    assert_safe(vehicle, result)
+    # it stopped near the fence top (0.5 m + 3 m margin), not far beyond it
+    top = min(t.est.pos_ned_m[2] for t in result.ticks if t.est is not None)
+    assert -4.5 < top < -3.0

@@ -134,3 +134,15 @@ def test_fly_killed_with_sigkill_is_read_back(tmp_path: Path) -> None:
     assert "RUNNING" in set(log.topics["/runner"]["state"])  # killed mid-flight, not before
     t = log.topics["/state"].index.to_numpy()
     assert len(t) > 100 and np.all(np.diff(t) > 0) and np.max(np.diff(t)) < 0.5  # no holes
+
+
+@pytest.mark.slow
+def test_fixture_run_log(tmp_path: Path) -> None:
+    out = tmp_path / "fixture"
+    proc = qrbp("bench", "fixture", "pendulum-balance", "--sim", "--out", out, "--json")
+    assert proc.returncode == 0, proc.stderr
+    counts = _agree(out / "run.mcap")
+    assert counts["/state"] == counts["/fixture/tick"] > 1000
+    log = read_log(out / "run.mcap")
+    att = log.normalized("attitude")
+    assert att is not None and len(att) == counts["/state"]

@@ -31,6 +31,7 @@ examples:
   qrbp fly --arm --trajectory path.csv --rate 200
   qrbp sim &  qrbp fly --connect udpin:0.0.0.0:14540 --arm     a separate simulated vehicle
   qrbp fly --connect /dev/ttyACM0:921600                        checks only; add --arm to fly
+  qrbp fly --arm --connect udpin:0.0.0.0:14540 --realtime-priority 50   SCHED_FIFO loop (root)
 
 Without --arm the command connects, runs the pre-flight checks and stops: arming is always an
 explicit decision. Exit codes: 0 landed and disarmed; 1 the flight was aborted (outputs zeroed,

@@ -187,11 +187,20 @@ class _Collector:
         data.count += offsets.size
 
 
+class _NotIndexed(Exception):
+    """The file has no summary or no chunk indexes (allowed by the MCAP spec)."""
+
+
+def _has_chunks(summary: Any) -> bool:
+    stats = summary.statistics
+    return stats is None or stats.message_count > 0
+
+
 def _read_indexed(path: Path, buf: memoryview, collector: _Collector) -> dict[str, Any]:
     reader = make_reader(io.BytesIO(buf))  # type: ignore[arg-type]
     summary = reader.get_summary()
-    if summary is None:
-        raise ValueError("no summary section")
+    if summary is None or (not summary.chunk_indexes and _has_chunks(summary)):
+        raise _NotIndexed
     for schema in summary.schemas.values():
         collector.add_schema(schema)
     for channel in summary.channels.values():
@@ -207,6 +216,8 @@ def _read_indexed(path: Path, buf: memoryview, collector: _Collector) -> dict[st
         lambda ks: [unpack(summary.chunk_indexes[k]) for k in ks], len(summary.chunk_indexes)
     )
     for index, records in zip(summary.chunk_indexes, unpacked):
+        if not index.message_index_offsets:  # written without message indexes
+            _add_records(records, collector)
         for channel_id, mi_offset in index.message_index_offsets.items():
             (n_bytes,) = struct.unpack_from("<I", buf, mi_offset + 1 + 8 + 2)
             pairs = np.frombuffer(buf, dtype="<u8", count=n_bytes // 8, offset=mi_offset + 15)
@@ -221,7 +232,9 @@ def _read_indexed(path: Path, buf: memoryview, collector: _Collector) -> dict[st
     return {"profile": header.profile, "library": header.library, "meta": meta, "atts": atts}
 
 
-def _read_linear(buf: memoryview, collector: _Collector) -> tuple[dict[str, Any], int, str]:
+def _read_linear(
+    path: Path, buf: memoryview, collector: _Collector
+) -> tuple[dict[str, Any], int, str]:
     """Linear read of everything before the cut; returns (info, bytes used, reason it stopped)."""
     stream = io.BytesIO(buf)
     reader = StreamReader(stream, emit_chunks=True, validate_crcs=False)
@@ -234,7 +247,7 @@ def _read_linear(buf: memoryview, collector: _Collector) -> tuple[dict[str, Any]
             elif isinstance(record, Channel):
                 collector.add_channel(record)
             elif isinstance(record, Chunk):
-                _add_chunk_linear(record, collector)
+                _add_chunk_linear(record, collector, f"{path}: chunk before byte {stream.tell()}")
             elif isinstance(record, Metadata):
                 info["meta"][record.name] = dict(record.metadata)
             elif isinstance(record, Message):
@@ -254,10 +267,20 @@ def _read_linear(buf: memoryview, collector: _Collector) -> tuple[dict[str, Any]
     return info, used, stopped
 
 
-def _add_chunk_linear(chunk: Chunk, collector: _Collector) -> None:
-    records = _checked_records(
-        chunk.compression, chunk.uncompressed_size, chunk.uncompressed_crc, chunk.data, "chunk"
-    )
+def _add_chunk_linear(chunk: Chunk, collector: _Collector, where: str) -> None:
+    try:  # the whole chunk record is there: a failure now is corruption, not truncation
+        records = _checked_records(
+            chunk.compression, chunk.uncompressed_size, chunk.uncompressed_crc, chunk.data, where
+        )
+        _add_records(records, collector)
+    except (zstandard.ZstdError, ValueError, struct.error) as err:
+        if isinstance(err, LogFormatError):
+            raise
+        raise LogFormatError(f"{where}: corrupted chunk ({type(err).__name__}: {err})") from err
+
+
+def _add_records(records: bytes, collector: _Collector) -> None:
+    """Every record of a decompressed chunk, found by walking it (no message index needed)."""
     by_channel: dict[int, list[tuple[int, int]]] = defaultdict(list)
     pos, end = 0, len(records)
     while pos + 9 <= end:
@@ -588,12 +611,17 @@ def read_mcap(path: str | Path) -> LogTable:
     if complete:
         try:
             info = _read_indexed(path, buf, collector)
+        except _NotIndexed:  # valid but without summary/chunk indexes: read it linearly
+            collector = _Collector()
+            info, _used, stopped = _read_linear(path, buf, collector)
+            if stopped:
+                raise LogFormatError(f"{path}: corrupted MCAP ({stopped})") from None
         except LogFormatError:
             raise
         except (McapError, ValueError, struct.error, IndexError, zstandard.ZstdError) as err:
             raise LogFormatError(f"{path}: corrupted MCAP ({type(err).__name__}: {err})") from err
     else:
-        info, used, stopped = _read_linear(buf, collector)
+        info, used, stopped = _read_linear(path, buf, collector)
         n = sum(c.count for c in collector.channels.values())
         if n == 0:
             raise LogFormatError(

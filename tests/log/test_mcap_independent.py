@@ -185,3 +185,35 @@ def test_sigkilled_writer_loses_at_most_the_last_chunk(tmp_path: Path) -> None:
     assert n == node_check(path)["message_count"]
     k = log.topics["/state"]["k"].to_numpy()
     assert np.array_equal(k, np.arange(n, dtype=float))  # in order, no holes
+
+
+def test_foreign_file_without_indexes_and_corrupted_cut(tmp_path: Path) -> None:
+    """Other writers may skip message/chunk indexes; a cut file with a bad chunk is an error."""
+    import json
+
+    from mcap.writer import IndexType, Writer
+
+    path = tmp_path / "foreign.mcap"
+    with path.open("wb") as fh:
+        writer = Writer(fh, index_types=IndexType.NONE, chunk_size=2000)
+        writer.start()
+        sid = writer.register_schema("x", "jsonschema", b'{"type":"object"}')
+        cid = writer.register_channel("/foo", "json", sid)
+        for i in range(500):  # Unix-epoch times, as foreign files carry
+            writer.add_message(
+                cid, 10**18 + i * 10**7, json.dumps({"a": i, "s": "x"}).encode(), 10**18 + i * 10**7
+            )
+        writer.finish()
+    log = read_log(path)
+    assert log.format == "mcap" and log.recovery.complete
+    foo = log.topics["/foo"]
+    assert len(foo) == 500 == node_check(path)["message_count"]
+    assert foo["a"].iloc[-1] == 499 and foo.index[1] == pytest.approx(
+        0.01
+    )  # from the first message
+    cut = bytearray(path.read_bytes())[:5000]
+    cut[3000] ^= 0xFF
+    bad = tmp_path / "badcut.mcap"
+    bad.write_bytes(bytes(cut))
+    with pytest.raises(LogFormatError, match="badcut.mcap"):
+        read_log(bad)

@@ -200,6 +200,39 @@ def test_ctrl_c_mid_flight_zeroes_and_disarms(server, proxy):
     wait_vehicle_safe(server, proxy, timeout_s=3.0)
 
 
+def test_hold_and_land_buttons_over_mavlink_in_lockstep():
+    """What the ground station's buttons do, on the real simulated vehicle (lockstep)."""
+    vehicle = open_vehicle("sim:?lockstep=1&dt=0.01")
+    try:
+        vehicle.connect(timeout_s=30.0)
+        runner = make_runner(vehicle, hold_s=30.0, lockstep=True)
+        runner.check()
+        runner.arm()
+        runner.start()
+        _wait_flight_time(runner, 2.5)  # climbed to 0.5 m at 0.5 m/s, holding
+        runner.hold()
+        _wait_flight_time(runner, 4.0)
+        runner.land()
+        result = finish(runner, timeout_s=60.0)
+        assert result.termination is Termination.LANDED_ON_REQUEST, result.reason
+        held = [t for t in result.ticks if t.state == "HOLDING"]
+        assert held and len({tuple(t.setpoint.pos_ned_m) for t in held}) == 1
+        hold_z = held[0].setpoint.pos_ned_m[2]
+        assert -1.0 < hold_z < -0.2  # held in the air where the estimate was at hold()
+        assert max(abs(t.est.pos_ned_m[2] - hold_z) for t in held[-50:]) < 0.1
+        assert not vehicle.server.armed
+    finally:
+        vehicle.close()
+
+
+def _wait_flight_time(runner, t_s: float, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while runner.status().t_s < t_s or runner.state in (RunnerState.ARMED, RunnerState.STARTING):
+        assert not runner.state.final, runner.status().reason
+        assert time.monotonic() < deadline, f"flight time stuck at {runner.status().t_s}"
+        time.sleep(0.005)
+
+
 def test_fly_refuses_to_arm_without_arm(server, capsys, tmp_path):
     url = f"udpout:127.0.0.1:{server.ports[0]}"
     log = tmp_path / "refused.mcap"

@@ -262,6 +262,26 @@ def _limit_tilt(
     return f_x * k, f_y * k
 
 
+def _wing_borne_pitch(
+    params: ControllerParams, air: lon.AirData, f_up_total: float, gamma_cmd_rad: float
+) -> float:
+    """Biplane mode: the pitch that gives the demanded upward force as wing lift.
+
+    Decision: eq. 3.46 points the thrust along the force demand, which in wing-borne flight (the
+    weight on the wings) leaves the pitch to a small residual of the lift estimate and, in
+    simulation, lets the speed run away. In biplane mode the demanded upward force is obtained
+    by the angle of attack of the controller's own lift model: theta_cmd = gamma_cmd + alpha_req
+    with the *commanded* flight-path angle (the measured one would feed a sink back into a lower
+    nose: a spiral dive) and alpha_req within [-0.05, 0.9 stall]; the thrust carries the forward
+    demand.
+    """
+    m = params.gains.model
+    q_s = 0.5 * params.air_density_kg_m3 * max(air.speed_sq, 1.0) * params.wing_area_m2
+    alpha = f_up_total / (q_s * max(m.cl_alpha_per_rad, 1e-6))
+    alpha = max(-0.05, min(0.9 * m.cl_stall_rad, alpha))
+    return gamma_cmd_rad + alpha
+
+
 def _clip_inputs(u: ActuatorInputs) -> tuple[ActuatorInputs, list[str]]:
     """Clip to the Pixhawk's ranges (flight.types) and name what was clipped (pure Python:
     four scalars, np.clip costs more than the rest of the tick's mixing)."""
@@ -389,6 +409,14 @@ def step(
             f_fwd = max(f_fwd, 0.0)
         theta_cmd, psi_cmd = thrust_angles(mode, f_fwd, f_right, f_upc)
         phi_cmd = 0.0
+        if mode != QUAD:
+            v_cmd = fr.heading.T @ np.asarray(sp.vel_ned_m_s, dtype=float)
+            gamma_cmd = math.atan2(-v_cmd[2], v_cmd[0]) if v_cmd[0] > 1.0 else 0.0
+            theta_cmd = _wing_borne_pitch(params, air, f_up + mfz_c, gamma_cmd)
+    biplane_thrust = None
+    if mode != QUAD and not attitude_only:
+        # wing-borne: the thrust only carries the forward demand (drag + acceleration)
+        biplane_thrust = max(f_x, 0.1 * weight)
     phi_rate_cmd = (phi_cmd - state.phi_cmd_rad) / dt_s
     phi_acc_cmd = (phi_rate_cmd - state.phi_rate_cmd_rad_s) / dt_s
     r_cmd = commanded_rotation(mode, theta_cmd, psi_cmd, phi_cmd, sp.yaw_rad)
@@ -401,6 +429,8 @@ def step(
     else:
         tilt_err = 0.0
     thrust = lon.thrust_magnitude(force_norm, tilt_err, g.longitudinal.theta_max_rad)  # eq. 3.56
+    if biplane_thrust is not None:
+        thrust = biplane_thrust
 
     # 5. rate loop (eq. 3.76-3.88)
     rl = la.quad if mode == QUAD else la.biplane

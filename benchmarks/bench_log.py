@@ -174,12 +174,15 @@ def main() -> int:
     print(
         f"machine load average (1/5/15 min): {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} cores"
     )
-    print(
-        f"generated {args.minutes:g} min at 100 Hz: {write['messages']} messages, {write['file_mb']:.1f} MB"
-    )
-    print(
-        f"sustained write: {write['msg_per_s']:,.0f} msg/s, {write['mb_per_s']:.2f} MB/s (file bytes)"
-    )
+    if write["messages"]:
+        print(
+            f"generated {args.minutes:g} min at 100 Hz: {write['messages']} messages, {write['file_mb']:.1f} MB"
+        )
+        print(
+            f"sustained write: {write['msg_per_s']:,.0f} msg/s, {write['mb_per_s']:.2f} MB/s (file bytes)"
+        )
+    else:
+        print(f"reused {args.keep} ({write['file_mb']:.1f} MB); no write figure")
     for name, r in (("first", first), ("warm", second)):
         print(
             f"open + plot flight preset ({name}): {r['open_and_plot_s']:.2f} s wall, {r['cpu_s']:.2f} s CPU (open {r['open_s']:.2f} s, plot {r['plot_s']:.2f} s; target < 2 s)"

@@ -47,7 +47,9 @@ def run_plan(rig, grids, fast: bool, tick_s: float, out: Path, hold_tick_s=None)
         runner = StandRunner(
             rig, plan, session.vehicle, session.sensor, session.clock, journal,
             operator=AutoOperator(),
-            config=RunnerConfig(tick_s=tick_s, arm=True, hold_tick_s=hold_tick_s),
+            # COM_OF_LOSS_T 3 s as `qrbp bench --sim` does (wall-clock failsafe, starved CPUs)
+            config=RunnerConfig(tick_s=tick_s, arm=True, hold_tick_s=hold_tick_s,
+                                offboard_loss_s=3.0),  # fmt: skip
         )  # fmt: skip
         t0 = time.perf_counter()
         res = runner.run()
@@ -121,13 +123,14 @@ def main() -> None:
         return
     if "fast" in report:
         f = report["fast"]
-        print(f"--fast full characterization ({report['grid']} grid): {f['steps']} steps, "
+        print(f"--fast full characterization ({report['grid']} grid, {f['status']}): "
+              f"{f['steps']} steps, "
               f"{f['sim_s']} s simulated in {f['wall_s']} s wall ({f['wall_per_step_ms']} ms/step "
               f"all in: simulation {f['waiting_wall_s']} s, reading frames "
               f"{f['reading_cells_wall_s']} s); runner overhead beyond settle+averaging "
               f"{f['overhead_per_step_ms']} ms/step (target < 5 ms)")  # fmt: skip
     t = report["thesis_timing"]
-    print(f"thesis timings (3 s settle + 2 s average per point): predicted "
+    print(f"thesis timings ({t['status']}; 3 s settle + 2 s average per point): predicted "
           f"{t['predicted_thesis_s']} s; scaled 1/{k:g} real-time run: predicted "
           f"{t['scaled_predicted_s']} s, actual {t['scaled_actual_s']} s -> "
           f"{t['overhead_per_step_ms']} ms/step beyond settle+averaging -> estimated actual "

@@ -23,6 +23,8 @@ from flight.control.gains import ModelEstimate
 Mat = NDArray[np.float64]
 GRAVITY_M_S2 = 9.80665
 N_REGRESSOR = 7
+REGRESSOR_SPEED_SQ = 100.0
+"""(10 m/s)^2: normalization of the |v|^2 entries of the longitudinal regressor."""
 
 
 def plant_matrices(mass_kg: float, i_y_kgm2: float) -> tuple[Mat, Mat, Mat]:
@@ -70,8 +72,12 @@ def regressor(air: AirData) -> Mat:
     constant (weight and trim errors), the four lift/drag terms of eq. 3.42 (linear C_l, C_d in
     alpha) and the two pitch-moment terms of eq. 3.47 (C_m,0, C_m,alpha). Theta_outer (5 x 2) of
     Sec. 3.5.1 is the block of the first five entries on the two outer channels.
+
+    |v|^2 is taken relative to :data:`REGRESSOR_SPEED_SQ` (10 m/s squared): Appendix A's rates
+    were set at hover speeds; with raw |v|^2 (about 250 m^2/s^2 wing-borne) the same rates adapt
+    60 times faster and, in simulation, the transition's speed runs away.
     """
-    v2, a, g = air.speed_sq, air.alpha_rad, air.gamma_rad
+    v2, a, g = air.speed_sq / REGRESSOR_SPEED_SQ, air.alpha_rad, air.gamma_rad
     sg, cg = math.sin(g), math.cos(g)
     return np.array([1.0, v2 * sg, v2 * a * sg, v2 * cg, v2 * a * cg, v2, v2 * a])
 

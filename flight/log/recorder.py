@@ -7,7 +7,7 @@ File layout
 * **Channels** are JSON encoded (``message_encoding="json"``) with a JSON schema
   (``schema encoding="jsonschema"``) derived from the first record written on the channel, so
   Foxglove, ``mcap`` CLI and the npm ``@mcap/core`` reader open them. Field types: numbers
-  (``number``, NaN/inf stored as ``null``), booleans, strings, lists of numbers. Every message
+  (``number``; NaN/inf stored as ``null``), booleans, strings, lists of numbers. Every message
   also carries ``t_s`` (the run's time in seconds) so plots in other tools show it directly.
 * **Same fields, same order**: write every record of a channel with the fields of its first
   record in the same order (as a record built by the same code does). The reader then parses
@@ -167,11 +167,16 @@ def _encode(record: Mapping[str, Any]) -> bytes:
 
 
 def _field_schema(channel: str, key: str, value: Any) -> dict[str, Any]:
-    """JSON schema of one record field (numbers may be null: NaN is stored as null)."""
+    """JSON schema of one record field.
+
+    Decision: numbers are typed plain ``"number"`` although NaN/inf are stored as ``null``:
+    Foxglove's JSON-schema parser takes one type name per field (a ``["number", "null"]`` union
+    is not a field type it knows), and it does not validate values, so ``null`` shows as a gap.
+    """
     if isinstance(value, bool | np.bool_):
         return {"type": "boolean"}
     if isinstance(value, int | float | np.integer | np.floating):
-        return {"type": ["number", "null"]}
+        return {"type": "number"}
     if isinstance(value, str):
         return {"type": "string"}
     if isinstance(value, list | tuple | np.ndarray):
@@ -180,7 +185,7 @@ def _field_schema(channel: str, key: str, value: Any) -> dict[str, Any]:
             isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool)
             for v in items
         ):
-            return {"type": "array", "items": {"type": ["number", "null"]}}
+            return {"type": "array", "items": {"type": "number"}}
     raise TypeError(
         f"channel {channel!r} field {key!r}: expected a number, string, bool or list of numbers, "
         f"got {type(value).__name__}"

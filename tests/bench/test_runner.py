@@ -6,6 +6,7 @@ battery leaving its window. Each: outputs zero, journal intact, resume finishes 
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -232,6 +233,8 @@ def test_battery_below_window_suspends_and_resumes(tmp_path) -> None:
             # the runner has suspended, and watch that the outputs stay zero meanwhile
             orig_sleep(dt)
             suspended = any("suspended" in e for e in runner._events)
+            if sim.offset_v < 0 and not suspended:
+                time.sleep(0.02)  # let the 1-2 Hz BATTERY_STATUS catch up with simulated time
             if sim.offset_v < 0 and suspended:
                 armed_while_low.append(float(np.max(s.server.simulator.rotor_thrust_n())))
                 if len(armed_while_low) > 10:

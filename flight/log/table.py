@@ -234,30 +234,27 @@ def euler_frame(
     if c_frame_from_body is None:
         eul = quat_to_euler_rad(q)
     else:
-        eul = rotations_to_euler_rad(quat_to_rotations(q) @ np.asarray(c_frame_from_body).T)
+        eul = _frame_euler_rad(q, np.asarray(c_frame_from_body, dtype=float))
     return pd.DataFrame(eul, index=index, columns=list(NORMALIZED_COLUMNS["attitude"]))
 
 
-def quat_to_rotations(q_wxyz: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) body->NED rotation matrices of (n, 4) quaternions w, x, y, z (normalized)."""
+def _frame_euler_rad(q_wxyz: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """ZYX angles of R_frame = R_body C^T, computing only the five elements the angles need."""
     q = q_wxyz / np.linalg.norm(q_wxyz, axis=1, keepdims=True)
     w, x, y, z = (q[:, i] for i in range(4))
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-        ],
-        axis=1,
+    rows = (  # R_body element (i, k) as a function, built only when C needs it
+        (lambda: 1 - 2 * (y * y + z * z), lambda: 2 * (x * y - w * z), lambda: 2 * (x * z + w * y)),
+        (lambda: 2 * (x * y + w * z), lambda: 1 - 2 * (x * x + z * z), lambda: 2 * (y * z - w * x)),
+        (lambda: 2 * (x * z - w * y), lambda: 2 * (y * z + w * x), lambda: 1 - 2 * (x * x + y * y)),
     )
 
+    def elem(i: int, j: int) -> np.ndarray:  # R_frame[i, j] = sum_k R_body[i, k] C[j, k]
+        return sum((c[j, k] * rows[i][k]() for k in range(3) if c[j, k] != 0.0), np.zeros(len(q)))
 
-def rotations_to_euler_rad(r: np.ndarray) -> np.ndarray:
-    """ZYX (roll, pitch, yaw) of (n, 3, 3) rotation matrices (eq. 3.62 convention)."""
-    pitch = np.arcsin(np.clip(-r[:, 2, 0], -1.0, 1.0))
-    roll = np.arctan2(r[:, 2, 1], r[:, 2, 2])
-    yaw = np.arctan2(r[:, 1, 0], r[:, 0, 0])
-    return np.column_stack([roll, pitch, yaw])
+    r20, r21, r22, r10, r00 = elem(2, 0), elem(2, 1), elem(2, 2), elem(1, 0), elem(0, 0)
+    return np.column_stack(
+        [np.arctan2(r21, r22), np.arcsin(np.clip(-r20, -1.0, 1.0)), np.arctan2(r10, r00)]
+    )
 
 
 def mode_segments(modes: pd.Series, end_s: float) -> list[tuple[float, float, str]]:

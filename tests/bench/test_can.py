@@ -199,3 +199,22 @@ def test_socketcand_server_with_python_can_client(rig) -> None:
         client.shutdown()
     finally:
         server.close()
+
+
+def test_lever_friction_gives_hysteresis(rig) -> None:
+    """The thesis's worn bushings: stick-slip friction, so up and down sweeps read differently."""
+    from bench.devices.sim_stand import SimulatedCells
+
+    cells = SimulatedCells(rig, CellBehaviour(noise_n=0.0, drift_n_per_sqrt_s=0.0, friction_n=0.05))
+    cell = rig.cells[0]
+
+    def read(thrust: float) -> float:
+        msgs = cells.frames(np.full(4, thrust), np.zeros(4), 0.01)
+        f = frames.decode(cell.can_id, bytes(msgs[0].data))
+        return cell.quantity_from_force(cell.force_n(f.value_counts))
+
+    up = [read(t) for t in np.linspace(0.0, 5.0, 11)]
+    down = [read(t) for t in np.linspace(5.0, 0.0, 11)][::-1]
+    gap = np.array(up[1:-1]) - np.array(down[1:-1])
+    # thrust cell arm ratio 1: reading lags the truth by the friction force in each direction
+    assert np.allclose(gap, -0.1, atol=2e-3)

@@ -168,11 +168,11 @@ class GcsServer:
         enter.on_click(check)
 
     def _admit(self, client: viser.ClientHandle) -> None:
+        self.station.session.join(client.client_id)
         ctx = ClientContext(client, self.station)
         ui = ClientUi(ctx, self.airframe)
         with self._lock:
             self._uis[client.client_id] = ui
-        self.station.session.join(client.client_id)
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

@@ -184,13 +184,31 @@ def output_mrac_step(
     adaptive: bool = True,
     integrate: Mat | None = None,
 ) -> tuple[OutputMracState, Mat, Mat]:
-    """Control of this tick and the states one tick later. Returns ``(state, u, e~)``."""
-    u, _, _ = output_mrac_control(params, state, x_p, phi, adaptive)
-    d = output_mrac_derivatives(params, state, x_p, y_cmd, phi, adaptive, integrate)
-    e = np.concatenate([state.e_yi, x_p]) - state.x_ref
+    """Control of this tick and the states one tick later. Returns ``(state, u, e~)``.
+
+    Same equations as :func:`output_mrac_control` + :func:`output_mrac_derivatives` with one
+    explicit step (the augmented state and pi computed once: this runs every tick).
+    """
+    m = params.k_x.shape[0]
+    x = np.concatenate([state.e_yi, x_p])
+    kx_x = params.k_x @ x
+    e = x - state.x_ref
+    if adaptive:
+        pi = np.concatenate([-kx_x, -np.asarray(phi, dtype=float)])  # eq. 3.53
+        u = -kx_x + state.k_tilde.T @ pi  # eq. 3.52
+        rate = adaptive_rate(
+            state.k_tilde, params.gamma, pi, e, params.p_y, params.b, params.robust
+        )  # eq. 3.54
+        k_tilde = integrate_gain(state.k_tilde, rate, dt_s, params.robust)
+    else:
+        u = -kx_x
+        k_tilde = state.k_tilde
+    e_y_dot = params.c[:, m:] @ x_p - y_cmd
+    if integrate is not None:
+        e_y_dot = np.where(integrate, e_y_dot, 0.0)
     new = OutputMracState(
-        e_yi=state.e_yi + dt_s * d.e_yi,
-        x_ref=state.x_ref + dt_s * d.x_ref,
-        k_tilde=integrate_gain(state.k_tilde, d.k_tilde, dt_s, params.robust),
+        e_yi=state.e_yi + dt_s * e_y_dot,
+        x_ref=state.x_ref + dt_s * (params.a_ref @ state.x_ref + params.b_ref @ y_cmd),  # 3.51
+        k_tilde=k_tilde,
     )
     return new, u, e

@@ -154,3 +154,35 @@ def test_robust_options_validate_with_field_names() -> None:
         RobustOptions(dead_zone_delta=1.5)
     with pytest.raises(ConfigError, match="projection_bound"):
         RobustOptions(projection_bound=0.0)
+
+
+def test_output_mrac_step_is_one_euler_step_of_the_derivatives() -> None:
+    from flight.control.output_mrac import (
+        OutputMracParams,
+        OutputMracState,
+        output_mrac_control,
+        output_mrac_derivatives,
+        output_mrac_step,
+    )
+
+    a_p = np.array([[0.0, 1.0], [0.0, 0.0]])
+    params = OutputMracParams.design(
+        a_p,
+        np.array([[0.0], [0.5]]),
+        np.array([[1.0, 0.0]]),
+        np.eye(3),
+        np.eye(1) * 0.3,
+        np.eye(2) * 0.2,
+        q_lqr=np.diag([4.0, 2.0, 1.0]),
+        r_lqr=np.eye(1),
+    )
+    rng = np.random.default_rng(4)
+    st = OutputMracState(rng.normal(size=1), rng.normal(size=3), rng.normal(size=(3, 1)))
+    x_p, y_cmd, phi, dt = rng.normal(size=2), rng.normal(size=1), rng.normal(size=2), 0.01
+    new, u, _ = output_mrac_step(params, st, x_p, y_cmd, phi, dt)
+    u_ref, _, _ = output_mrac_control(params, st, x_p, phi)
+    d = output_mrac_derivatives(params, st, x_p, y_cmd, phi)
+    assert np.allclose(u, u_ref)
+    assert np.allclose(new.e_yi, st.e_yi + dt * d.e_yi)
+    assert np.allclose(new.x_ref, st.x_ref + dt * d.x_ref)
+    assert np.allclose(new.k_tilde, st.k_tilde + dt * d.k_tilde)

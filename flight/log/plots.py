@@ -57,6 +57,7 @@ class Figure:
     panels: tuple[Panel, ...]
     columns: int
     shading: tuple[tuple[float, float, str, str], ...] = field(default_factory=tuple)
+    x_range_s: tuple[float, float] | None = None  # None: the span of all series
 
 
 def _series(
@@ -135,9 +136,15 @@ def _flight_review(log: LogTable) -> Figure:
             bat, "current_a", "current", "#ff7f0e"
         )
         panels.append(Panel("battery", "V / A", tuple(series)))
+    main = tuple(p for p in panels if p)
+    # the time axis spans the estimator/controller topics: raw topics may hold stray samples
+    # (e.g. a manual_control_setpoint stamped 0, i.e. long before the log's start)
+    x_range = _x_range(Figure("", main, 2)) if main else None
     panels.extend(_raw_panels(log, _REVIEW_RAW))
     shading = tuple((m["start_s"], m["end_s"], m["value"], m["kind"]) for m in modes(log))
-    return Figure(f"{log.path.name}: flight review", tuple(p for p in panels if p), 2, shading)
+    return Figure(
+        f"{log.path.name}: flight review", tuple(p for p in panels if p), 2, shading, x_range
+    )
 
 
 #: Flight Review panels taken straight from PX4 topics: (title, unit, topic, column candidates)
@@ -245,6 +252,8 @@ def _mode_colors(fig: Figure) -> dict[str, str]:
 
 def _x_range(fig: Figure) -> tuple[float, float]:
     """Span of the plotted samples (shading may reach beyond, e.g. a late ULog message)."""
+    if fig.x_range_s is not None:
+        return fig.x_range_s
     lo = min((float(s.t_s[0]) for p in fig.panels for s in p.series if len(s.t_s)), default=0.0)
     hi = max((float(s.t_s[-1]) for p in fig.panels for s in p.series if len(s.t_s)), default=1.0)
     return lo, hi if hi > lo else lo + 1.0
@@ -378,22 +387,24 @@ def render_html(fig: Figure, out: Path) -> None:
     lo, hi = _x_range(fig)
     shapes = []
     for a, b, value, kind in fig.shading:
-        if kind == "mode" and b > lo and a < hi:
-            shapes.append(
-                {
-                    "type": "rect",
-                    "xref": "x",
-                    "yref": "paper",
-                    "x0": max(a, lo),
-                    "x1": min(b, hi),
-                    "y0": 0,
-                    "y1": 1,
-                    "fillcolor": colors[value],
-                    "opacity": 0.1,
-                    "line": {"width": 0},
-                    "label": {"text": value, "textposition": "top left", "font": {"size": 9}},
-                }
-            )
+        if kind != "mode" or b <= lo or a >= hi:
+            continue
+        for c in range(fig.columns):  # one rectangle per column (each column has its x axis)
+            shape: dict[str, object] = {
+                "type": "rect",
+                "xref": "x" if c == 0 else f"x{c + 1}",
+                "yref": "paper",
+                "x0": max(a, lo),
+                "x1": min(b, hi),
+                "y0": 0,
+                "y1": 1,
+                "fillcolor": colors[value],
+                "opacity": 0.1,
+                "line": {"width": 0},
+            }
+            if c == 0:
+                shape["label"] = {"text": value, "textposition": "top left", "font": {"size": 9}}
+            shapes.append(shape)
     for key in list(layout):
         if key.startswith("xaxis"):
             layout[key]["range"] = [lo, hi]

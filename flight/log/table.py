@@ -153,7 +153,13 @@ class LogTable:
         return self.topics[topic].index.to_numpy(dtype=float)
 
     def time_span_s(self) -> tuple[float, float]:
-        """(first, last) sample time over all non-empty topics."""
+        """(first, last) sample time over all non-empty topics.
+
+        With ``duration_override_s`` (ULog) the span is (0, duration): ULog's own start and last
+        timestamps, not stray samples (a topic stamped 0 lies long before the log's start).
+        """
+        if self.duration_override_s is not None:
+            return (0.0, self.duration_override_s)
         starts, ends = [], []
         for name in self.topics:
             idx = self.times_s(name)

@@ -125,8 +125,7 @@ def test_offboard_with_actuator_controls(vehicle: Any, on_sim: bool) -> None:
             assert vehicle.latest().est.pos_ned_m[2] < z0 - 0.2  # it climbed on U1
     finally:
         vehicle.disarm(force=True)
-        if on_sim:
-            vehicle.set_mode(FlightMode.HOLD)
+        vehicle.set_mode(FlightMode.HOLD)  # leave OFFBOARD: PX4 refuses arming there unstreamed
 
 
 def test_mission_upload_download_clear(vehicle: Any) -> None:

@@ -25,7 +25,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Coroutine, Sequence
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -36,7 +36,7 @@ from flight.link.geo import PX4_SITL_HOME, GeoOrigin, estimate_from_wire
 from flight.link.mission_items import WireItem, from_wire, to_wire
 from flight.link.telemetry_common import Subscribers
 from flight.link.urls import LinkUrl, parse_url
-from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry
+from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry, Vehicle
 from flight.types import ActuatorInputs
 
 T = TypeVar("T")
@@ -498,3 +498,9 @@ class MavsdkVehicle:
     def status_texts(self) -> list[str]:
         """The last STATUSTEXT messages of the vehicle (newest last)."""
         return list(self._texts)
+
+
+if TYPE_CHECKING:  # mypy checks that this backend satisfies the Vehicle protocol
+
+    def _satisfies_protocol(vehicle: MavsdkVehicle) -> Vehicle:
+        return vehicle

@@ -16,7 +16,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
@@ -29,7 +29,7 @@ from flight.link.link import Link, open_link
 from flight.link.mission_items import WireItem, from_wire, to_wire
 from flight.link.telemetry_common import Subscribers, sensors_ok_from_sys_status
 from flight.link.urls import LinkUrl
-from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry
+from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry, Vehicle
 from flight.types import ActuatorInputs
 
 COMMAND_RETRY_S = 0.5
@@ -573,3 +573,9 @@ class PymavlinkVehicle:
     def status_texts(self) -> list[str]:
         """The last STATUSTEXT messages of the vehicle (newest last)."""
         return list(self._texts)
+
+
+if TYPE_CHECKING:  # mypy checks that this backend satisfies the Vehicle protocol
+
+    def _satisfies_protocol(vehicle: PymavlinkVehicle) -> Vehicle:
+        return vehicle

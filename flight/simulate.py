@@ -210,6 +210,15 @@ def run_simulation(
     (the status says what happened), only for bad arguments (ConfigError)."""
     if not (math.isfinite(controller_rate_hz) and 1.0 <= controller_rate_hz <= physics_hz):
         raise ConfigError(f"controller rate {controller_rate_hz} Hz: expected 1..{physics_hz} Hz")
+    steps_per_tick = physics_hz / controller_rate_hz
+    if abs(steps_per_tick - round(steps_per_tick)) > 1e-9:
+        # Simulator.step rounds to whole physics steps: a rate that does not divide the physics
+        # rate would let simulated time drift from the controller's clock (CONTROL measured z RMS
+        # 2.1 -> 3.4 cm at 400 Hz on 1 kHz physics).
+        raise ConfigError(
+            f"controller rate {controller_rate_hz:g} Hz must divide the physics rate "
+            f"{physics_hz:g} Hz (e.g. 50, 100, 200, 250, 500 Hz at 1 kHz; or set --physics-hz)"
+        )
     sim = Simulator(
         params,
         stand=stand,

@@ -46,12 +46,13 @@ class ActuatorInputs:
 
     def clipped(self) -> ActuatorInputs:
         """Inputs clipped to their ranges (callers report saturation themselves)."""
+        # Plain min/max: called every tick, np.clip on scalars costs microseconds each.
         lo, hi = U_MOMENT_RANGE
         return ActuatorInputs(
-            float(np.clip(self.u1, *U1_RANGE)),
-            float(np.clip(self.u2, lo, hi)),
-            float(np.clip(self.u3, lo, hi)),
-            float(np.clip(self.u4, lo, hi)),
+            min(max(float(self.u1), U1_RANGE[0]), U1_RANGE[1]),
+            min(max(float(self.u2), lo), hi),
+            min(max(float(self.u3), lo), hi),
+            min(max(float(self.u4), lo), hi),
         )
 
 

@@ -86,6 +86,8 @@ def test_bad_arguments_are_config_errors() -> None:
         run_simulation("nope")
     with pytest.raises(ConfigError, match="controller rate"):
         run_simulation("hover", controller_rate_hz=0.0)
+    with pytest.raises(ConfigError, match="must divide the physics rate"):
+        run_simulation("hover", controller_rate_hz=400.0)  # 1000 / 400 is not whole
 
 
 def _qrbp(*args: str) -> subprocess.CompletedProcess[str]:

@@ -33,7 +33,7 @@ from groundstation.services.station import Station
 
 POSE_HZ = 20.0
 PLOT_HZ = 10.0
-TEXT_HZ = 4.0
+TEXT_HZ = 2.0
 
 
 class ClientUi:

@@ -17,14 +17,18 @@ def health_markdown(h: object) -> str:
     stale = h.heartbeat_age_s > 2.0
     rows = [
         ("Vehicle", h.label),
-        ("Heartbeat age", fmt(h.heartbeat_age_s, ".1f", " s") + (" ⚠ stale" if stale else "")),
+        # shown to 0.5 s: finer changes would re-render the panel on every refresh
+        (
+            "Heartbeat age",
+            fmt(round(h.heartbeat_age_s * 2) / 2, ".1f", " s") + (" ⚠ stale" if stale else ""),
+        ),
         ("Mode", h.mode),
         ("Armed", "**ARMED**" if h.armed else "disarmed"),
         (
             "Battery",
             f"{fmt(h.battery_v, '.2f', ' V')} ({fmt(h.battery_remaining * 100, '.0f', ' %')})",
         ),
-        ("Link quality", fmt(h.link_quality * 100, ".0f", " %")),
+        ("Link quality", fmt(round(h.link_quality * 20) * 5, ".0f", " %")),
         ("Pre-arm", "ok" if h.prearm_ok else "**failing**"),
         ("Sensors", "ok" if h.sensors_ok else "**unhealthy**"),
     ]

@@ -16,6 +16,9 @@ from groundstation.panels.common import ClientContext
 
 FloatArray = NDArray[np.float64]
 
+POSE_DEADBAND_M = 0.005
+POSE_DEADBAND_Q = 1e-6  # 1 - |q . q_last|: about 0.16 deg
+
 
 @dataclass(frozen=True)
 class Airframe:
@@ -102,6 +105,9 @@ class ScenePanel:
         self.stand = None
         self._stand_name = ""
         self._preview_origin = np.zeros(3)
+        self._last_pos = np.full(3, np.inf)
+        self._last_q = np.zeros(4)
+        self._trail_end = np.full(3, np.inf)
 
     def show_preview(self, preview_ned_m: FloatArray) -> None:
         """Draw a trajectory preview from where the vehicle is now (it is relative to the start)."""
@@ -146,10 +152,21 @@ class ScenePanel:
         q = np.asarray(tel.est.q_wxyz, dtype=float)
         if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 0.5:
             return
+        q = q / np.linalg.norm(q)
+        pos = np.asarray(tel.est.pos_ned_m, dtype=float)
+        # dead band: estimator noise at rest would otherwise redraw the scene 20 times a second
+        moved = np.max(np.abs(pos - self._last_pos)) > POSE_DEADBAND_M
+        turned = 1.0 - abs(float(np.dot(q, self._last_q))) > POSE_DEADBAND_Q
+        if not (moved or turned):
+            return
+        self._last_pos, self._last_q = pos, q
         with self.ctx.client.atomic():
-            self.vehicle.position = np.asarray(tel.est.pos_ned_m, dtype=float)
-            self.vehicle.wxyz = q / np.linalg.norm(q)
+            self.vehicle.position = pos
+            self.vehicle.wxyz = q
 
     def update_slow(self) -> None:
-        self.trail.points = _segments(self.ctx.station.history.trail(300))
+        trail = self.ctx.station.history.trail(300)
+        if len(trail) and np.max(np.abs(trail[-1] - self._trail_end)) > POSE_DEADBAND_M:
+            self._trail_end = trail[-1]
+            self.trail.points = _segments(trail)
         self._update_stand()

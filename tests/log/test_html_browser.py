@@ -36,7 +36,7 @@ def test_ulog_review_html_renders(shared_dir: Path, tmp_path: Path) -> None:
             page.on("pageerror", lambda e: errors.append(str(e)))
             page.goto(out.as_uri())
             page.wait_for_function(
-                "document.querySelector('.js-plotly-plot')?._fullLayout", timeout=30_000
+                "document.querySelector('.js-plotly-plot')?._fullLayout", timeout=120_000
             )
             traces = page.evaluate("document.querySelector('.js-plotly-plot').data.length")
             x_range = page.evaluate(

@@ -31,7 +31,7 @@ from groundstation.services.access import check_bind
 from groundstation.services.notifications import Notice
 from groundstation.services.station import Station
 
-POSE_HZ = 20.0
+POSE_HZ = 10.0
 PLOT_HZ = 10.0
 TEXT_HZ = 2.0
 
@@ -67,7 +67,8 @@ class ClientUi:
         """Called by the update loop; each part runs at its own rate."""
         if now_s >= self._next["pose"]:
             self._next["pose"] = now_s + 1.0 / POSE_HZ
-            self.scene.update_pose()
+            if self.health.live_3d.value:
+                self.scene.update_pose()
         if now_s >= self._next["plots"]:
             self._next["plots"] = now_s + 1.0 / PLOT_HZ
             self.plots.update()
@@ -188,7 +189,7 @@ class GcsServer:
 
     # ---------------------------------------------------------------- update loop
     def _loop(self) -> None:
-        period = 1.0 / (2 * POSE_HZ)
+        period = 1.0 / (2 * max(POSE_HZ, PLOT_HZ))
         while not self._stop.wait(period):
             now = time.monotonic()
             with self._lock:

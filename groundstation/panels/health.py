@@ -42,6 +42,12 @@ class HealthPanel:
         self.ctx = ctx
         gui = ctx.client.gui
         self.text = gui.add_markdown(health_markdown(ctx.station.connection.health_view()))
+        self.live_3d = gui.add_checkbox(
+            "Live 3D view",
+            initial_value=True,
+            hint="Off: the 3D vehicle stops following telemetry (each redraw is costly on "
+            "software-rendered browsers; plots and controls stay live)",
+        )
         with gui.add_folder("Connection", expand_by_default=False):
             self.url = gui.add_text("Vehicle URL", initial_value="udpin:0.0.0.0:14540")
             self.connect = gui.add_button("Connect to URL", icon=viser.Icon.PLUG)

@@ -72,7 +72,13 @@ class ScenePanel:
         scene = ctx.client.scene
         scene.set_up_direction("-z")
         scene.add_grid(
-            "/ground", width=20.0, height=20.0, cell_size=0.5, section_size=1.0, plane="xy"
+            "/ground",
+            width=20.0,
+            height=20.0,
+            cell_size=0.5,
+            section_size=1.0,
+            plane="xy",
+            shadow_opacity=0.0,
         )
         scene.add_frame("/ned", axes_length=0.4, axes_radius=0.01)
         self.vehicle = scene.add_frame(
@@ -85,6 +91,8 @@ class ScenePanel:
                 color=(230, 230, 235),
                 dimensions=(airframe.chord_m, airframe.span_m, t),
                 position=(0.0, 0.0, z),
+                cast_shadow=False,  # shadows cost a second pass per frame in software WebGL
+                receive_shadow=False,
             )
         for i, pos in enumerate(airframe.rotor_positions_frd_m):
             color = (220, 60, 60) if i % 2 == 0 else (60, 110, 220)
@@ -93,6 +101,8 @@ class ScenePanel:
                 radius=airframe.rotor_radius_m,
                 height=0.01,
                 color=color,
+                cast_shadow=False,
+                receive_shadow=False,
                 position=(pos[0] + 0.03, pos[1], pos[2]),
                 wxyz=(np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0),  # disc normal along body x
             )

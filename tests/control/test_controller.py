@@ -31,7 +31,11 @@ SP = Setpoint(0.0, np.array([0.0, 0.0, -1.0]))
 # ------------------------------------------------------------------------------- gain sets
 def test_gain_sets_load_appendix_a() -> None:
     hover, forward = load_gain_set("hover"), load_gain_set("forward")
-    assert hover.longitudinal.k_x[2, 2] == pytest.approx(77.4597)  # eq. A.1
+    # eq. A.1's z row is kept in the transition set; the hover set's z row is a documented
+    # DEFAULT (stiffer, hover.toml: z RMS 2.08 -> 1.45 cm on the heavier vehicle)
+    assert load_gain_set("transition").longitudinal.k_x[2, 2] == pytest.approx(77.4597)
+    assert hover.longitudinal.k_x[2, [2, 6, 8]] == pytest.approx([100.0, 70.0, 21.6])
+    assert hover.longitudinal.k_x[1, 1] == pytest.approx(4.4721)  # eq. A.1, x row
     assert forward.longitudinal.k_x[2, 2] == pytest.approx(100.0)  # eq. A.2
     assert hover.lateral.quad.k_p_phi == pytest.approx(0.80)
     assert np.all(forward.longitudinal.gamma_lqr == 0)  # "Forward": adaptation 0

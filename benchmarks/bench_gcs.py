@@ -229,8 +229,62 @@ def stats_ms(values: list[float]) -> dict[str, float]:
     }
 
 
-def phase_flood(browser: Any, rate_hz: float, clicks: int) -> dict[str, Any]:
+def _serve_flood(rate_hz: float, out: Any, stop: Any) -> None:
+    """Child process: the flood vehicle (its own interpreter, so its sending does not compete
+    with the ground station for the GIL, as a real vehicle would not)."""
     flood = FloodVehicle(rate_hz)
+    out.put(("port", flood.port))
+    reported = 0
+    while not stop.is_set():
+        time.sleep(0.001)
+        while reported < len(flood.disarm_rx_s):
+            out.put(("disarm", flood.disarm_rx_s[reported]))
+            reported += 1
+    out.put(("sent", flood.sent))
+    flood.close()
+
+
+class FloodProcess:
+    """The flood vehicle in a child process; ``disarm_rx_s`` fills as its reports arrive."""
+
+    def __init__(self, rate_hz: float) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        self.queue: Any = ctx.Queue()
+        self.stop = ctx.Event()
+        self.proc = ctx.Process(
+            target=_serve_flood, args=(rate_hz, self.queue, self.stop), daemon=True
+        )
+        self.proc.start()
+        kind, self.port = self.queue.get(timeout=120)
+        self.disarm_rx_s: list[float] = []
+        self.sent = 0
+        self.rate_hz = rate_hz
+        self._t0 = time.monotonic()
+        threading.Thread(target=self._collect, daemon=True).start()
+
+    def _collect(self) -> None:
+        while True:
+            try:
+                kind, value = self.queue.get(timeout=0.5)
+            except Exception:  # queue.Empty; keep polling until closed
+                if not self.proc.is_alive():
+                    return
+                continue
+            if kind == "disarm":
+                self.disarm_rx_s.append(value)
+            elif kind == "sent":
+                self.sent = value
+                return
+
+    def close(self) -> None:
+        self.stop.set()
+        self.proc.join(timeout=10)
+
+
+def phase_flood(browser: Any, rate_hz: float, clicks: int) -> dict[str, Any]:
+    flood = FloodProcess(rate_hz)
     station = Station(
         StationConfig(
             connect_url=f"udpout:127.0.0.1:{flood.port}", record=False, record_dir=Path(mkdtemp())
@@ -240,14 +294,14 @@ def phase_flood(browser: Any, rate_hz: float, clicks: int) -> dict[str, Any]:
     server = GcsServer(station, port=0)
     try:
         page, _ = open_page(browser, server.url)
-        n0, s0, t0 = station.connection.samples_received, flood.sent, time.monotonic()
+        n0, t0 = station.connection.samples_received, time.monotonic()
         fps = frame_rate(page)
         trips = ownership_round_trips(page, clicks)
         page.get_by_role("button", name="Take control").click()
         link = estop_to_link(page, flood.disarm_rx_s, clicks)
         dt = time.monotonic() - t0
         result = {
-            "mavlink_msgs_per_s_sent": round((flood.sent - s0) / dt),
+            "odometry_msgs_per_s_streamed": flood.rate_hz,
             "telemetry_samples_per_s_received": round(
                 (station.connection.samples_received - n0) / dt
             ),
@@ -310,6 +364,11 @@ def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
         frames = (received["frames"] - f0) / flight_s
         status = station.host.status()
         clicks_ms = estop_to_link(page, sent, clicks)
+        # the same with this browser's live 3D view off (software WebGL redraws are the cost)
+        page.get_by_role("tab", name="Vehicle").click()
+        page.get_by_label("Live 3D view").uncheck()
+        time.sleep(1.0)
+        clicks_3d_off = estop_to_link(page, sent, clicks)
         page.close()
         return {
             "flight_state": status.state,
@@ -320,6 +379,7 @@ def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
             "ws_frames_per_s_flight": round(frames, 1),
             "bytes_per_s_to_one_browser_idle": round(idle),
             "click_to_command_on_link_ms": stats_ms(clicks_ms),
+            "click_to_command_on_link_ms_live_3d_off": stats_ms(clicks_3d_off),
         }
     finally:
         link.send = original_send

@@ -65,6 +65,16 @@ from flight.types import (
 
 Mat = NDArray[np.float64]
 GRAVITY = lon.GRAVITY_M_S2
+#: wing-borne thrust floor as a fraction of the weight (rotors kept spinning for pitch authority)
+BIPLANE_THRUST_FLOOR = 0.1
+#: quadcopter mode: least upward force used for the thrust direction, fraction of the weight
+QUAD_ATTITUDE_UP_FLOOR = 0.1
+#: quadcopter mode: largest pitch of the nose back beyond the vertical (braking)
+QUAD_BACK_TILT_MAX_RAD = 0.35
+#: after a wing-borne phase the adaptive laws resume below this speed
+ADAPT_RESUME_SPEED_M_S = 3.0
+#: largest pitch tracking error fed to the longitudinal loop
+PITCH_ERROR_MAX_RAD = 0.35
 
 
 @dataclass(frozen=True)
@@ -282,6 +292,24 @@ def _wing_borne_pitch(
     return gamma_cmd_rad + alpha
 
 
+def _brake_pitch(limits: Limits, f_x: float, weight: float) -> float:
+    """Biplane mode: nose-up pitch for a forward demand below the thrust floor.
+
+    Decision (not in the thesis): wing-borne, the thrust only pushes forward and has a floor
+    (``BIPLANE_THRUST_FLOOR`` of the weight, plus what the upper/lower split adds for the pitch
+    moment), so a demand to slow down below it cannot be met by the rotors; in simulation the
+    vehicle then ran away in speed and never came back. The missing braking is asked of the
+    wings' drag: the pitch rises with the deficit (``limits.biplane_brake_pitch_rad`` per weight,
+    at most ``limits.biplane_brake_pitch_max_rad``). A sustained deficit (the trajectory's
+    deceleration) lifts the nose past the quadcopter threshold, which ends biplane mode: the
+    back-transition, after which eq. 3.46 points the thrust against the motion.
+    """
+    deficit = max(0.0, BIPLANE_THRUST_FLOOR * weight - f_x)
+    return min(
+        limits.biplane_brake_pitch_max_rad, limits.biplane_brake_pitch_rad * deficit / weight
+    )
+
+
 def _clip_inputs(u: ActuatorInputs) -> tuple[ActuatorInputs, list[str]]:
     """Clip to the Pixhawk's ranges (flight.types) and name what was clipped (pure Python:
     four scalars, np.clip costs more than the rest of the tick's mixing)."""
@@ -317,12 +345,23 @@ def step(
     adapt = params.adaptation
 
     # 1. mode switch
-    mode_state = next_mode(g.mode_switch, state.mode, fr.theta_rad, dt_s)
+    speed = _norm(np.asarray(sp.vel_ned_m_s, dtype=float))  # the commanded speed
+    mode_state = next_mode(g.mode_switch, state.mode, fr.theta_rad, dt_s, speed)
     mode = mode_state.mode
     switched = mode_state.switches != state.mode.switches
+    # Decision (switch policy): the adaptive laws run in quadcopter mode only, and after a
+    # wing-borne phase only once the vehicle is slow again (< ADAPT_RESUME_SPEED_M_S): they assume
+    # the hover plant; adapting wing-borne, or in the back-transition's flare at speed, wound the
+    # gains up and the vehicle climbed away (simulation, default model error).
+    slow = _norm(np.asarray(est.vel_ned_m_s, dtype=float)) < ADAPT_RESUME_SPEED_M_S
+    adapt = adapt and mode == QUAD and (mode_state.switches == 0 or slow)
 
     # 2. longitudinal MRAC on the tracking errors
+    # the pitch error the loop sees is limited (a pitch-rate limit): a step of the command by
+    # 90 deg (the switch back to quadcopter mode) otherwise asked for a pitch moment the split
+    # of eq. 3.57-3.58 could only give with full collective thrust, and the vehicle shot up
     e_theta = _wrap(fr.theta_rad - state.theta_cmd_rad)
+    e_theta = max(-PITCH_ERROR_MAX_RAD, min(PITCH_ERROR_MAX_RAD, e_theta))
     lim = g.limits.position_error_max_m
     pos_err = [max(-lim, min(lim, float(v))) for v in fr.pos_err]  # command limit: gains.Limits
     if attitude_only:  # position control off (Sec. 4.3.4)
@@ -339,9 +378,26 @@ def step(
     )
     air = lon.air_data(fr.vel[0], fr.vel[2], fr.theta_rad)
     phi_long = lon.regressor(air)
+    # Decision (switch policy, longitudinal part): wing-borne, z is flown through the angle of
+    # attack (``_wing_borne_pitch``), not through the thrust of eq. 3.44 that the adaptive law of
+    # eq. 3.54 assumes; adapting (and applying K~) there wound the pitch moment up and the speed
+    # ran away (29 m/s for 16 commanded). Biplane mode flies the LQR baseline of eq. 3.50 with
+    # the reference model of eq. 3.51 kept at the plant (no stale tracking error to adapt on
+    # afterwards); K~ restarts from zero when quadcopter mode is re-entered (below).
     long_state, u, e_long = output_mrac_step(
-        params.longitudinal, state.longitudinal, x_p, np.zeros(3), phi_long, dt_s, adapt, integrate
+        params.longitudinal,
+        state.longitudinal,
+        x_p,
+        np.zeros(3),
+        phi_long,
+        dt_s,
+        adapt,
+        integrate,
     )
+    if mode != QUAD:  # the reference model follows the plant while nothing adapts
+        long_state = replace(long_state, x_ref=np.concatenate([long_state.e_yi, x_p]))
+    elif switched:
+        long_state = replace(long_state, k_tilde=np.zeros_like(long_state.k_tilde))
     f_h_max = params.mass_kg * g.limits.horizontal_accel_max_m_s2
     fx_c, mfz_c, my_c = lon.aero_compensation(
         g.model, air, params.air_density_kg_m3, params.wing_area_m2, params.chord_m
@@ -407,16 +463,27 @@ def step(
             # biplane: the thrust can only point forward; slowing down is less thrust, never
             # turning the nose around (atan2(0, -F) = pi would flip the vehicle)
             f_fwd = max(f_fwd, 0.0)
-        theta_cmd, psi_cmd = thrust_angles(mode, f_fwd, f_right, f_upc)
+        if mode == QUAD:
+            # Decision: the direction (not the magnitude) of the thrust is computed with an
+            # upward force of at least QUAD_ATTITUDE_UP_FLOOR weights, and the nose goes back
+            # beyond the vertical by at most QUAD_BACK_TILT_MAX_RAD. With the upward demand
+            # clamped at 0 (above the reference at speed, in the back-transition's flare) eq.
+            # 3.46 gives 0 or 180 deg, and the vehicle flipped.
+            f_dir_up = max(f_upc, QUAD_ATTITUDE_UP_FLOOR * weight)
+            theta_cmd, psi_cmd = thrust_angles(mode, f_fwd, f_right, f_dir_up)
+            theta_cmd = min(theta_cmd, 0.5 * math.pi + QUAD_BACK_TILT_MAX_RAD)
+        else:
+            theta_cmd, psi_cmd = thrust_angles(mode, f_fwd, f_right, f_upc)
         phi_cmd = 0.0
         if mode != QUAD:
             v_cmd = fr.heading.T @ np.asarray(sp.vel_ned_m_s, dtype=float)
             gamma_cmd = math.atan2(-v_cmd[2], v_cmd[0]) if v_cmd[0] > 1.0 else 0.0
             theta_cmd = _wing_borne_pitch(params, air, f_up + mfz_c, gamma_cmd)
+            theta_cmd += _brake_pitch(g.limits, f_x, weight)
     biplane_thrust = None
     if mode != QUAD and not attitude_only:
         # wing-borne: the thrust only carries the forward demand (drag + acceleration)
-        biplane_thrust = max(f_x, 0.1 * weight)
+        biplane_thrust = max(f_x, BIPLANE_THRUST_FLOOR * weight)
     phi_rate_cmd = (phi_cmd - state.phi_cmd_rad) / dt_s
     phi_acc_cmd = (phi_rate_cmd - state.phi_rate_cmd_rad_s) / dt_s
     r_cmd = commanded_rotation(mode, theta_cmd, psi_cmd, phi_cmd, sp.yaw_rad)

@@ -94,6 +94,8 @@ class ModeSwitchGains:
     to_quad_above_rad: float
     dwell_s: float
     adaptive_policy: str
+    to_biplane_min_speed_m_s: float = 0.0
+    """biplane mode is entered only at this airspeed or more (0: pitch alone decides)."""
 
 
 @dataclass(frozen=True)
@@ -131,6 +133,12 @@ class Limits:
     """largest angle of the demanded force from the vertical at low airspeed ..."""
     tilt_free_speed_m_s: tuple[float, float]
     """... relaxed linearly to 90 deg between these airspeeds (the transition corridor)."""
+    biplane_brake_pitch_rad: float = 0.0
+    """biplane mode: nose-up pitch added per weight of forward-force demand below the thrust floor
+    (the rotors cannot push backwards: slowing down wing-borne is drag, i.e. angle of attack)."""
+    biplane_brake_pitch_max_rad: float = 0.0
+    """... at most this; above the quadcopter threshold a sustained braking demand ends biplane
+    mode (the back-transition). 0 (the default) turns the brake off."""
 
 
 @dataclass(frozen=True)
@@ -305,7 +313,15 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
     )
 
     ms = root.table("mode_switch")
-    ms.check_known({"to_biplane_below_rad", "to_quad_above_rad", "dwell_s", "adaptive_policy"})
+    ms.check_known(
+        {
+            "to_biplane_below_rad",
+            "to_quad_above_rad",
+            "dwell_s",
+            "adaptive_policy",
+            "to_biplane_min_speed_m_s",
+        }
+    )
     to_bi = ms.number("to_biplane_below_rad", 0.0, math.pi / 2, strict_lo=True)
     to_quad = ms.number("to_quad_above_rad", 0.0, math.pi / 2, strict_lo=True)
     if not to_quad > to_bi:
@@ -313,7 +329,14 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
     policy = ms.get("adaptive_policy")
     if policy not in ADAPTIVE_POLICIES:
         raise ms.err("adaptive_policy", f"expected one of {ADAPTIVE_POLICIES}, got {policy!r}")
-    mode_switch = ModeSwitchGains(to_bi, to_quad, ms.number("dwell_s", 0.0, 10.0), str(policy))
+    min_speed_key = "to_biplane_min_speed_m_s"
+    mode_switch = ModeSwitchGains(
+        to_bi,
+        to_quad,
+        ms.number("dwell_s", 0.0, 10.0),
+        str(policy),
+        ms.number(min_speed_key, 0.0, 100.0) if min_speed_key in ms.data else 0.0,
+    )
 
     mo = root.table("model")
     mo.check_known(
@@ -337,6 +360,8 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
             "integral_band_rad",
             "tilt_max_rad",
             "tilt_free_speed_m_s",
+            "biplane_brake_pitch_rad",
+            "biplane_brake_pitch_max_rad",
         }
     )
     speeds = li.array("tilt_free_speed_m_s", (2,))
@@ -349,6 +374,10 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
         li.positive("integral_band_rad"),
         li.number("tilt_max_rad", 0.0, math.pi / 2, strict_lo=True),
         (float(speeds[0]), float(speeds[1])),
+        *(
+            li.number(key, 0.0, math.pi / 2) if key in li.data else 0.0
+            for key in ("biplane_brake_pitch_rad", "biplane_brake_pitch_max_rad")
+        ),
     )
     return GainSet(name, path, longitudinal, lateral, mode_switch, model, limits)
 

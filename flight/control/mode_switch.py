@@ -10,6 +10,7 @@ pitch > ``to_quad_above_rad`` (> the first); after any switch the mode is held f
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from flight.control.gains import ModeSwitchGains
@@ -27,11 +28,23 @@ class ModeState:
     switches: int = 0
 
 
-def next_mode(gains: ModeSwitchGains, state: ModeState, pitch_rad: float, dt_s: float) -> ModeState:
-    """Mode for this tick given the measured longitudinal pitch (hysteresis + dwell)."""
+def next_mode(
+    gains: ModeSwitchGains,
+    state: ModeState,
+    pitch_rad: float,
+    dt_s: float,
+    speed_m_s: float = math.inf,
+) -> ModeState:
+    """Mode for this tick given the measured longitudinal pitch (hysteresis + dwell).
+
+    Biplane mode is entered only at ``gains.to_biplane_min_speed_m_s`` of airspeed or more: after
+    the back-transition a quadcopter slowing down at a low pitch (nose forward, braking done
+    by the wings) would otherwise switch straight back to biplane mode.
+    """
     elapsed = state.time_in_mode_s + dt_s
     if elapsed >= gains.dwell_s:
-        if state.mode == QUAD and pitch_rad < gains.to_biplane_below_rad:
+        fast = speed_m_s >= gains.to_biplane_min_speed_m_s
+        if state.mode == QUAD and pitch_rad < gains.to_biplane_below_rad and fast:
             return ModeState(BIPLANE, 0.0, state.switches + 1)
         if state.mode == BIPLANE and pitch_rad > gains.to_quad_above_rad:
             return ModeState(QUAD, 0.0, state.switches + 1)

@@ -1,12 +1,19 @@
 """Shared test options and fixtures.
 
+Browser tests share one session-wide headless Chromium (``browser``): Playwright's sync API
+allows one instance per thread, so a second ``sync_playwright()`` in another test would fail
+while the shared one is open.
+
 Hardware tests are opt-in: ``pytest --hardware-url udpin:0.0.0.0:14540`` runs the contract suites
 against a real vehicle; without the option they are skipped (and only they are).
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -37,3 +44,41 @@ def shared_dir() -> Path:
     if not SHARED.is_dir():
         pytest.fail(f"shared data folder not found at {SHARED}")
     return SHARED
+
+
+# Debian's Chromium driven by Playwright through ``executable_path``; never ``playwright
+# install``. When it is missing the browser tests fail in CI (env CI set) and are skipped
+# elsewhere.
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+def require_chromium() -> None:
+    if CHROMIUM.exists():
+        return
+    if os.environ.get("CI"):
+        pytest.fail(
+            f"{CHROMIUM} is missing: CI must install Debian's chromium for the browser tests"
+        )
+    pytest.skip(f"{CHROMIUM} not installed (browser tests run in CI)")
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[Any]:
+    require_chromium()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            yield b
+        finally:
+            b.close()

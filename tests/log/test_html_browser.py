@@ -3,50 +3,35 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from flight.log import read_log
 from flight.log.plots import plot
 
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-
 
 @pytest.mark.browser
 @pytest.mark.slow
-def test_ulog_review_html_renders(shared_dir: Path, tmp_path: Path) -> None:
-    from playwright.sync_api import sync_playwright
-
+def test_ulog_review_html_renders(browser: Any, shared_dir: Path, tmp_path: Path) -> None:
     log = read_log(shared_dir / "data" / "ulog" / "sample_px4_events.ulg")
     out = tmp_path / "review.html"
     fig = plot(log, "flight", out)
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
-        try:
-            page = browser.new_page()
-            errors: list[str] = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(out.as_uri())
-            page.wait_for_function(
-                "document.querySelector('.js-plotly-plot')?._fullLayout", timeout=120_000
-            )
-            traces = page.evaluate("document.querySelector('.js-plotly-plot').data.length")
-            x_range = page.evaluate(
-                "document.querySelector('.js-plotly-plot')._fullLayout.xaxis.range"
-            )
-            shapes = page.evaluate(
-                "document.querySelector('.js-plotly-plot')._fullLayout.shapes.length"
-            )
-        finally:
-            browser.close()
+    page = browser.new_page()
+    try:
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(out.as_uri())
+        page.wait_for_function(
+            "document.querySelector('.js-plotly-plot')?._fullLayout", timeout=120_000
+        )
+        traces = page.evaluate("document.querySelector('.js-plotly-plot').data.length")
+        x_range = page.evaluate("document.querySelector('.js-plotly-plot')._fullLayout.xaxis.range")
+        shapes = page.evaluate(
+            "document.querySelector('.js-plotly-plot')._fullLayout.shapes.length"
+        )
+    finally:
+        page.close()
     assert errors == []
     assert traces == sum(len(panel.series) for panel in fig.panels)
     # the log's main topics span about 0..31 s (a stray ULog sample stamped 0 must not stretch it)

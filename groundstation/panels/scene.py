@@ -18,6 +18,9 @@ FloatArray = NDArray[np.float64]
 
 POSE_DEADBAND_M = 0.005
 POSE_DEADBAND_Q = 1e-6  # 1 - |q . q_last|: about 0.16 deg
+GRID_HALF_WIDTH_M = 10.0
+GRID_CELL_M = 1.0
+GRID_COLOR = (170, 170, 175)
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,23 @@ def load_airframe() -> Airframe:
         return Airframe()
 
 
+def ground_grid_segments(
+    half_width_m: float = GRID_HALF_WIDTH_M, cell_m: float = GRID_CELL_M
+) -> FloatArray:
+    """The ground grid (z = 0) as line segments (n, 2, 3).
+
+    Lines, not viser's shader grid: the shader grid shades every ground pixel on each redraw,
+    which in a software-rendered browser (no GPU) cost most of the frame (6.6 against 26 frames
+    per second with a moving vehicle, headless Chromium, 1280 x 800).
+    """
+    ticks = np.arange(-half_width_m, half_width_m + cell_m / 2, cell_m)
+    far = np.full_like(ticks, half_width_m)
+    zero = np.zeros_like(ticks)
+    north = np.stack([np.stack([ticks, -far, zero], 1), np.stack([ticks, far, zero], 1)], 1)
+    east = np.stack([np.stack([-far, ticks, zero], 1), np.stack([far, ticks, zero], 1)], 1)
+    return np.concatenate([north, east]).astype(np.float32)
+
+
 def _segments(points_ned_m: FloatArray) -> FloatArray:
     """Consecutive points as line segments (n - 1, 2, 3)."""
     p = np.asarray(points_ned_m, dtype=np.float32)
@@ -71,14 +91,14 @@ class ScenePanel:
         self.ctx = ctx
         scene = ctx.client.scene
         scene.set_up_direction("-z")
-        scene.add_grid(
-            "/ground",
-            width=20.0,
-            height=20.0,
-            cell_size=0.5,
-            section_size=1.0,
-            plane="xy",
-            shadow_opacity=0.0,
+        # Cheap lighting for browsers without a GPU (headless Chromium: 17 -> 23 frames per
+        # second): no shadow maps (a second render pass; nothing here needs them) and no image
+        # environment map (per-pixel reflections); the default lights shade the plain shapes.
+        scene.configure_default_lights(cast_shadow=False)
+        scene.configure_environment_map(None)
+        scene.add_light_ambient("/light/ambient", intensity=1.2)
+        scene.add_line_segments(
+            "/ground", ground_grid_segments(), GRID_COLOR, thickness=1.5, thickness_units="screen"
         )
         scene.add_frame("/ned", axes_length=0.4, axes_radius=0.01)
         self.vehicle = scene.add_frame(

@@ -16,6 +16,10 @@ profile armed from the page; the websocket frames the browser receives are count
 plots, 3D pose, text) and divided by the flight's wall time. Click -> command is measured there
 too, against the moment the COMMAND_LONG leaves through the ground station's link.
 
+Clicks are mouse presses at the button's centre (see :func:`press`); the figure Playwright's
+``locator.click()`` gives is printed next to it, labelled, because it adds the harness's own
+waits for two stable animation frames.
+
 Run: ``python benchmarks/bench_gcs.py [--flood-hz 2000] [--clicks 10] [--json]``.
 Targets (issue 7): <= 0.5 MiB/s to one browser; click -> link < 100 ms.
 """
@@ -189,11 +193,34 @@ def frame_rate(page: Any, seconds: float = 3.0) -> float:
     )
 
 
-def ownership_round_trips(page: Any, n: int) -> list[float]:
+def press(page: Any, name: str, how: str = "press") -> float:
+    """Click the button called ``name``; returns the monotonic time of the click.
+
+    ``press``: a mouse press and release at the button's centre, dispatched at once, as a person's
+    click arrives (the button's box is read before the clock starts). ``locator``: Playwright's
+    ``locator.click()``, which first waits until the button is visible, enabled and stable over
+    two animation frames -- on a software-rendered page that wait is most of the figure, and it
+    is the test harness's, not the user's.
+    """
+    button = page.get_by_role("button", name=name)
+    if how == "locator":
+        t0 = time.monotonic()
+        button.click()
+        return t0
+    box = button.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    t0 = time.monotonic()
+    page.mouse.click(x, y)
+    return t0
+
+
+def ownership_round_trips(page: Any, n: int, how: str = "press") -> list[float]:
+    """Take control until the page says so (the server's reply drawn in the page)."""
     out = []
     for _ in range(n):
-        t0 = time.monotonic()
-        page.get_by_role("button", name="Take control").click()
+        page.get_by_role("button", name="Take control").wait_for()
+        t0 = press(page, "Take control", how)
         page.get_by_text("You hold control.").wait_for()
         out.append(time.monotonic() - t0)
         page.get_by_role("button", name="Release control").click()
@@ -201,13 +228,12 @@ def ownership_round_trips(page: Any, n: int) -> list[float]:
     return out
 
 
-def estop_to_link(page: Any, arrivals: list[float], n: int) -> list[float]:
+def estop_to_link(page: Any, arrivals: list[float], n: int, how: str = "press") -> list[float]:
     """EMERGENCY STOP clicks; ``arrivals`` gets the monotonic time each disarm reaches the link."""
     out = []
     for _ in range(n):
         before = len(arrivals)
-        t0 = time.monotonic()
-        page.get_by_role("button", name="EMERGENCY STOP").click()
+        t0 = press(page, "EMERGENCY STOP", how)
         deadline = t0 + 10
         while len(arrivals) == before and time.monotonic() < deadline:
             time.sleep(0.001)
@@ -299,6 +325,7 @@ def phase_flood(browser: Any, rate_hz: float, clicks: int) -> dict[str, Any]:
         trips = ownership_round_trips(page, clicks)
         page.get_by_role("button", name="Take control").click()
         link = estop_to_link(page, flood.disarm_rx_s, clicks)
+        link_locator = estop_to_link(page, flood.disarm_rx_s, clicks, how="locator")
         dt = time.monotonic() - t0
         result = {
             "odometry_msgs_per_s_streamed": flood.rate_hz,
@@ -308,6 +335,7 @@ def phase_flood(browser: Any, rate_hz: float, clicks: int) -> dict[str, Any]:
             "page_frame_rate_hz": round(fps, 1),
             "click_to_page_round_trip_ms": stats_ms(trips),
             "click_to_command_on_link_ms": stats_ms(link),
+            "playwright_locator_click_to_command_on_link_ms": stats_ms(link_locator),
         }
         page.close()
         return result
@@ -354,6 +382,7 @@ def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
             time.sleep(0.05)
         page.get_by_role("button", name="Start").click()
         b0, f0, t0 = received["bytes"], received["frames"], time.monotonic()
+        fps_flight = frame_rate(page)  # 3 s of the flight, the vehicle moving in the 3D view
         while (
             station.host.status().state not in ("DISARMED", "ABORTED")
             and time.monotonic() < t0 + 60
@@ -364,6 +393,7 @@ def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
         frames = (received["frames"] - f0) / flight_s
         status = station.host.status()
         clicks_ms = estop_to_link(page, sent, clicks)
+        clicks_locator = estop_to_link(page, sent, clicks, how="locator")
         # the same with this browser's live 3D view off (software WebGL redraws are the cost)
         page.get_by_role("tab", name="Vehicle").click()
         page.get_by_label("Live 3D view").uncheck()
@@ -374,11 +404,13 @@ def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
             "flight_state": status.state,
             "flight_reason": status.reason,
             "flight_wall_s": round(flight_s, 1),
+            "page_frame_rate_hz_flight": round(fps_flight, 1),
             "bytes_per_s_to_one_browser_flight": round(flight),
             "mib_per_s_to_one_browser_flight": round(flight / 2**20, 3),
             "ws_frames_per_s_flight": round(frames, 1),
             "bytes_per_s_to_one_browser_idle": round(idle),
             "click_to_command_on_link_ms": stats_ms(clicks_ms),
+            "playwright_locator_click_to_command_on_link_ms": stats_ms(clicks_locator),
             "click_to_command_on_link_ms_live_3d_off": stats_ms(clicks_3d_off),
         }
     finally:

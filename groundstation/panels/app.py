@@ -108,6 +108,9 @@ class GcsServer:
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
         station.notices.subscribe(self._on_notice)
+        # control changes hands: every browser's ownership line follows within one loop period
+        self._owner_changed = threading.Event()
+        station.session.on_change(lambda _state: self._owner_changed.set())
         self._thread = threading.Thread(target=self._loop, name="gcs-update", daemon=True)
         self._thread.start()
 
@@ -194,8 +197,12 @@ class GcsServer:
             now = time.monotonic()
             with self._lock:
                 uis = list(self._uis.values())
+            owner_changed = self._owner_changed.is_set()
+            self._owner_changed.clear()
             for ui in uis:
                 try:
+                    if owner_changed:
+                        ui.owner.update()
                     ui.tick(now)
                 except (RuntimeError, KeyError, AttributeError) as err:
                     # a browser closing mid-update; the disconnect handler removes it

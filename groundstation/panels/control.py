@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import viser
 
 from groundstation.panels.common import ClientContext, fmt
@@ -43,17 +45,13 @@ class OwnershipPanel:
             "Release control", icon=viser.Icon.LOCK_OPEN, order=-88, visible=False
         )
         session = ctx.station.session
-        self.take.on_click(
-            lambda _: ctx.act(
-                "take control", lambda: session.take(ctx.client_id), needs_control=False
-            )
-        )
-        self.release.on_click(
-            lambda _: ctx.act(
-                "release control", lambda: session.release(ctx.client_id), needs_control=False
-            )
-        )
+        self.take.on_click(lambda _: self._act("take control", session.take))
+        self.release.on_click(lambda _: self._act("release control", session.release))
         self.update()
+
+    def _act(self, action: str, fn: Callable[[int], None]) -> None:
+        self.ctx.act(action, lambda: fn(self.ctx.client_id), needs_control=False)
+        self.update()  # this browser sees the result now, not at the next text refresh
 
     def update(self) -> None:
         state = self.ctx.station.session.state()
@@ -99,9 +97,11 @@ class ControlPanel:
         self.recording.on_update(self._on_recording)
         self.arm.on_click(lambda _: ctx.act("arm", self._open_arm_modal))
         actions = {"Start": host.start, "Hold": host.hold, "Land": host.land, "Stop": host.stop}
-        self.buttons.on_click(
-            lambda event: ctx.act(event.target.value.lower(), actions[event.target.value])
-        )
+        self.buttons.on_click(lambda event: self._flight_action(actions, event.target.value))
+
+    def _flight_action(self, actions: dict[str, Callable[[], object]], name: str) -> None:
+        self.ctx.act(name.lower(), actions[name])
+        self.update()  # the new run state shows now, not at the next text refresh
 
     def _on_controller(self, _: object) -> None:
         sets = list(self.options.get(self.controller.value, ()))

@@ -89,7 +89,9 @@ def test_page_loads_and_scene_renders(page: Any, gcs: GcsServer, tmp_path: Path)
     )
     (tmp_path / "scene.png").write_bytes(shot)
     assert pixel_std(shot) > 8.0
-    assert page.get_by_text("x north (m)").count() == 1  # the plots panel (Fig. 5.1 layout)
+    # the plots panel (Fig. 5.1 layout); it may draw after the scene, so wait for it
+    page.get_by_text("x north (m)").wait_for(timeout=30_000)
+    assert page.get_by_text("x north (m)").count() == 1
     assert page.get_by_text("Nobody holds control").count() == 1
     # the share button is hidden; a share request from the page would be refused server-side
     assert page.get_by_role("button", name="Share").count() == 0

@@ -183,3 +183,34 @@ def longitudinal_pitch_rad(q_wxyz: Array, heading_rad: float = 0.0) -> float:
     nose = quat_to_rotation(q_wxyz)[:, 0]
     forward = nose[0] * np.cos(heading_rad) + nose[1] * np.sin(heading_rad)
     return float(np.arctan2(-nose[2], forward))
+
+
+#: Above this nose pitch the vehicle is treated as a quadcopter when nothing else says so (the
+#: controllers switch with hysteresis around it, flight/control/mode_switch.py).
+QUAD_MODE_ABOVE_PITCH_RAD = np.pi / 4
+
+
+def _wrap_pi(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def thesis_angles(
+    q_wxyz: Array, heading_rad: float = 0.0, quad_mode: bool | None = None
+) -> tuple[float, float, float]:
+    """The thesis's (phi, theta, psi) of Sec. 3.5, regular in both flight modes, for display.
+
+    Same parametrization as the controllers' commands (decision in flight/control/attitude.py):
+    theta is the nose pitch in the heading's vertical plane (+pi/2 in hover, not capped there);
+    phi is about x^J (the thrust axis), psi about z^J. In quadcopter mode they come from the
+    Pixhawk-frame Euler angles (phi = heading - yaw^P, psi = roll^P), because the Euler angles of J
+    (eq. 3.62) are singular in hover and would jump by +-180 deg on estimator noise; in biplane
+    mode from eq. 3.62 (phi = roll^J, psi = yaw^J - heading). ``quad_mode`` None: decided by theta.
+    """
+    theta = longitudinal_pitch_rad(q_wxyz, heading_rad)
+    if quad_mode is None:
+        quad_mode = theta > QUAD_MODE_ABOVE_PITCH_RAD
+    if quad_mode:
+        roll_p, _, yaw_p = quat_to_p_euler(q_wxyz)
+        return _wrap_pi(heading_rad - yaw_p), theta, roll_p
+    roll, _, yaw = quat_to_euler_zyx(q_wxyz)
+    return roll, theta, _wrap_pi(yaw - heading_rad)

@@ -22,8 +22,9 @@ from numpy.typing import NDArray
 
 from flight.errors import LinkError
 from flight.link.vehicle import FlightMode, Health, Telemetry, Vehicle
+from flight.model.frames import thesis_angles
 from groundstation.services.errors import ActionRefused
-from groundstation.services.telemetry import euler_from_q_wxyz, next_due
+from groundstation.services.telemetry import next_due
 
 SampleListener = Callable[[float, NDArray[np.float64]], None]
 
@@ -61,6 +62,9 @@ class VehicleConnection:
         self._unsubscribe: Callable[[], None] | None = None
         self._listeners: list[SampleListener] = []
         self._interval_s = sample_interval_s
+        #: the heading the plotted phi / psi are measured from (the flight's yaw set point; 0 when
+        #: nothing is flown); set by the controller host on each tick
+        self.heading_rad = 0.0
         self._next_sample_s = -math.inf
         self._t0 = time.monotonic()
         self.label = "no vehicle"
@@ -195,7 +199,7 @@ class VehicleConnection:
         self._next_sample_s = next_due(self._next_sample_s, t, self._interval_s)
         measured = np.empty(6)
         measured[0:3] = tel.est.pos_ned_m
-        measured[3:6] = euler_from_q_wxyz(tel.est.q_wxyz)
+        measured[3:6] = thesis_angles(np.asarray(tel.est.q_wxyz, dtype=float), self.heading_rad)
         for callback in list(self._listeners):
             callback(t, measured)
 

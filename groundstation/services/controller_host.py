@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -321,6 +322,8 @@ class ControllerHost:
         with self._lock:
             self._commanded = cmd
             self._commanded_until_s = time.monotonic() + 0.5
+        if math.isfinite(rec.setpoint.yaw_rad):
+            self.connection.heading_rad = float(rec.setpoint.yaw_rad)
 
     def commanded_now(self) -> np.ndarray | None:
         with self._lock:

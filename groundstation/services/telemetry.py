@@ -27,17 +27,10 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 CHANNELS = ("x", "y", "z", "roll", "pitch", "yaw")
-"""Column order of a row's measured and commanded parts (NED metres, then radians)."""
+"""Column order of a row's measured and commanded parts: NED metres, then the thesis's phi, theta,
+psi in radians (:func:`flight.model.frames.thesis_angles`, regular in hover; not PX4's Euler
+angles of the body, which are singular there)."""
 N_CH = len(CHANNELS)
-
-
-def euler_from_q_wxyz(q_wxyz: FloatArray) -> FloatArray:
-    """Roll, pitch, yaw (ZYX, radians) of the FRD -> NED rotation ``q_wxyz`` (PX4's convention)."""
-    w, x, y, z = (float(v) for v in q_wxyz)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
 
 
 def next_due(due_s: float, t_s: float, interval_s: float) -> float:

@@ -43,6 +43,10 @@ def test_health_and_telemetry_of_the_simulated_vehicle(station: Station) -> None
     s = station.history.series(None, 1000)
     assert np.isnan(s.commanded).all()  # nothing commanded without a flight
     assert np.all(np.abs(s.measured[:, 2]) < 0.05)  # resting on the ground
+    # standing nose up: phi and psi near 0, theta near 90 deg, without the +-180 deg jumps the
+    # Euler angles of the body show there on estimator noise
+    assert np.all(np.abs(s.measured[:, [3, 5]]) < np.radians(3.0))
+    assert np.all(np.abs(s.measured[:, 4] - np.pi / 2) < np.radians(3.0))
 
 
 def test_arming_needs_confirmation_trajectory_and_no_flight(station: Station) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import threading
 from pathlib import Path
 
@@ -15,7 +14,7 @@ from groundstation.services.errors import ActionRefused, ControlBusy, NotInContr
 from groundstation.services.notifications import Level, NotificationCenter
 from groundstation.services.recording import RecordingControl
 from groundstation.services.session import ControlSession
-from groundstation.services.telemetry import TelemetryHistory, euler_from_q_wxyz
+from groundstation.services.telemetry import TelemetryHistory
 from groundstation.services.trajectories import FlightArea, TrajectoryStore
 
 # ------------------------------------------------------------------------------ control session
@@ -91,19 +90,6 @@ def test_notifications_are_bounded_and_pushed() -> None:
 
 
 # ------------------------------------------------------------------------------ telemetry history
-
-
-def test_euler_from_quaternion() -> None:
-    half = 0.3 / 2
-    np.testing.assert_allclose(
-        euler_from_q_wxyz(np.array([math.cos(half), 0, 0, math.sin(half)])), [0, 0, 0.3], atol=1e-12
-    )
-    np.testing.assert_allclose(
-        euler_from_q_wxyz(np.array([math.cos(half), 0, math.sin(half), 0])), [0, 0.3, 0], atol=1e-12
-    )
-    np.testing.assert_allclose(
-        euler_from_q_wxyz(np.array([math.cos(half), math.sin(half), 0, 0])), [0.3, 0, 0], atol=1e-12
-    )
 
 
 def _feed(h: TelemetryHistory, t_end_s: float, rate_hz: float) -> None:

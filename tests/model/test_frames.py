@@ -88,3 +88,53 @@ def test_decision_2_mixer_rows_against_geometry() -> None:
     assert out[0] == pytest.approx(t_u + t_l)
     np.testing.assert_allclose(out[1:], m_p, atol=1e-12)
     assert m_p[1] == pytest.approx(l_x * (t_l - t_u))  # eq. 3.41 with l = l_x
+
+
+def _about_body_axis(q_wxyz: np.ndarray, axis: int, angle_rad: float) -> np.ndarray:
+    """``q`` followed by a rotation about one of its own (body J) axes."""
+    e = np.zeros(3)
+    e[axis] = np.sin(angle_rad / 2)
+    return frames.quat_multiply(q_wxyz, np.array([np.cos(angle_rad / 2), *e]))
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.7])
+def test_thesis_angles_in_hover_are_rotations_about_the_body_axes(heading: float) -> None:
+    hover = frames.hover_quat(heading)
+    phi, theta, psi = frames.thesis_angles(hover, heading)
+    assert (phi, psi) == pytest.approx((0.0, 0.0), abs=1e-12)
+    assert theta == pytest.approx(np.pi / 2)
+    for axis, index in ((0, 0), (2, 2)):  # about x^J: phi; about z^J: psi
+        angles = frames.thesis_angles(_about_body_axis(hover, axis, 0.1), heading)
+        expected = [0.0, np.pi / 2, 0.0]
+        expected[index] = 0.1
+        np.testing.assert_allclose(angles, expected, atol=1e-9)
+    # about y^J: theta beyond 90 deg (tipping backwards) is not folded back below 90
+    assert frames.thesis_angles(_about_body_axis(hover, 1, 0.1), heading)[1] == pytest.approx(
+        np.pi / 2 + 0.1
+    )
+
+
+def test_thesis_angles_do_not_jump_on_hover_noise() -> None:
+    """The symptom they fix: Euler angles of J jump by up to 180 deg around hover."""
+    rng = np.random.default_rng(3)
+    hover = frames.hover_quat(0.0)
+    euler_j, thesis = [], []
+    for _ in range(200):
+        q = hover
+        for axis in range(3):
+            q = _about_body_axis(q, axis, rng.normal(0.0, 0.005))
+        euler_j.append(frames.quat_to_euler_zyx(q))
+        thesis.append(frames.thesis_angles(q))
+    euler_j_arr, thesis_arr = np.array(euler_j), np.array(thesis)
+    assert np.ptp(euler_j_arr[:, 2]) > 1.0  # yaw of J: all over the place
+    assert np.max(np.abs(thesis_arr[:, [0, 2]])) < 0.03  # phi, psi: the noise, ~5 mrad
+    assert np.max(np.abs(thesis_arr[:, 1] - np.pi / 2)) < 0.03
+
+
+def test_thesis_angles_in_biplane_mode_are_euler_angles_of_j() -> None:
+    level = frames.euler_zyx_to_quat(0.2, 0.1, 0.5)
+    phi, theta, psi = frames.thesis_angles(level, heading_rad=0.4)
+    assert phi == pytest.approx(0.2)
+    # the nose pitch in the heading's plane: the 0.1 rad yaw off the heading adds 0.0005 rad
+    assert theta == pytest.approx(np.arctan2(np.sin(0.1), np.cos(0.1) ** 2), abs=1e-12)
+    assert psi == pytest.approx(0.1)  # yaw relative to the heading

@@ -9,10 +9,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import viser
 from numpy.typing import NDArray
 
 from flight.errors import QrbpError
 from groundstation.panels.common import ClientContext
+from groundstation.panels.stand_geometry import (
+    FIXED_ROOT,
+    MOVING_ROOT,
+    Primitive,
+    stand_from_pose,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -132,7 +139,7 @@ class ScenePanel:
         self.preview = scene.add_line_segments(
             "/preview", _segments(np.zeros((2, 3))), (220, 40, 40), thickness=0.015, visible=False
         )
-        self.stand = None
+        self.stand: list[viser.SceneNodeHandle] = []  # root frames of the stand's parts
         self._stand_name = ""
         self._preview_origin = np.zeros(3)
         self._last_pos = np.full(3, np.inf)
@@ -148,32 +155,20 @@ class ScenePanel:
         self.preview.visible = True
 
     def _update_stand(self) -> None:
-        name = (
-            self.ctx.station.connection.stand if self.ctx.station.connection.connected else "free"
-        )
+        conn = self.ctx.station.connection
+        name = conn.stand if conn.connected else "free"
         if name == self._stand_name:
             return
+        tel = conn.latest()
+        if name != "free" and tel is None:
+            return  # the stand is placed from the vehicle's pose: wait for one
         self._stand_name = name
-        if self.stand is not None:
-            self.stand.remove()
-            self.stand = None
-        if name != "free":
-            # a post and base plate under the vehicle's mount point (thrust stand, gimbals, pendulum)
-            self.stand = self.ctx.client.scene.add_box(
-                "/stand",
-                color=(120, 120, 120),
-                dimensions=(0.05, 0.05, 0.6),
-                position=(0.0, 0.0, -0.3),
-            )
-            self.ctx.client.scene.add_box(
-                "/stand/base",
-                color=(90, 90, 90),
-                dimensions=(0.4, 0.4, 0.02),
-                position=(0.0, 0.0, 0.3),
-            )
-            self.ctx.client.scene.add_label(
-                "/stand/label", f"stand: {name}", position=(0.0, 0.0, -0.35)
-            )
+        for root in self.stand:
+            root.remove()
+        self.stand = []
+        if tel is not None and name != "free":
+            parts = stand_from_pose(name, tel.est.pos_ned_m, tel.est.q_wxyz)
+            self.stand = draw_stand(self.ctx.client.scene, parts)
 
     def update_pose(self) -> None:
         tel = self.ctx.station.connection.latest()
@@ -200,3 +195,31 @@ class ScenePanel:
             self._trail_end = trail[-1]
             self.trail.points = _segments(trail)
         self._update_stand()
+
+
+def draw_stand(scene: viser.SceneApi, parts: list[Primitive]) -> list[viser.SceneNodeHandle]:
+    """Add a stand's parts; returns its two root frames (removing them removes every part)."""
+    roots = [
+        scene.add_frame(FIXED_ROOT, show_axes=False),
+        scene.add_frame(MOVING_ROOT, show_axes=False),
+    ]
+    for part in parts:
+        _add_part(scene, part)
+        if part.label:
+            scene.add_label(f"{part.name}/label", part.label)
+    return roots
+
+
+def _add_part(scene: viser.SceneApi, p: Primitive) -> None:
+    pose = {"position": p.position, "wxyz": p.wxyz}
+    if p.kind == "line":
+        segments = np.asarray(p.segments_m, dtype=np.float32)
+        scene.add_line_segments(p.name, segments, p.color, thickness=p.thickness_m, **pose)
+        return
+    flat = {"cast_shadow": False, "receive_shadow": False}  # see ScenePanel: no shadow passes
+    if p.kind == "box":
+        scene.add_box(p.name, color=p.color, dimensions=p.dimensions_m, **flat, **pose)
+    else:
+        scene.add_cylinder(
+            p.name, radius=p.radius_m, height=p.height_m, color=p.color, **flat, **pose
+        )

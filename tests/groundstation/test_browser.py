@@ -196,3 +196,17 @@ def test_access_token_is_asked_per_browser(browser: Any, tmp_path: Path) -> None
         page.close()
         server.close()
         station.close()
+
+
+def test_stand_is_drawn_while_a_vehicle_is_on_one(page: Any, gcs: GcsServer) -> None:
+    connection = gcs.station.connection
+    (ui,) = wait_until(lambda: list(gcs.clients().values()), 30, "this browser's UI")
+    nodes = ui.scene.ctx.client.scene._handle_from_node_name  # server-side scene of this browser
+    connection.start_simulated(stand="pendulum-wood")
+    try:
+        wait_until(lambda: "/stand/rod" in nodes, 30, "the pendulum's rod in the scene")
+        assert "/vehicle/stand/stud" in nodes
+        assert "/stand/foot_ns/label" in nodes  # "stand: pendulum-wood" (drawn in WebGL, not DOM)
+    finally:
+        connection.close()
+    wait_until(lambda: not any(n.startswith("/stand") for n in nodes), 30, "the stand removed")

@@ -82,6 +82,15 @@ def register(parser: argparse.ArgumentParser) -> None:
         "--rate-hz", type=float, default=100.0, help="controller rate (default 100 Hz)"
     )
     parser.add_argument(
+        "--realtime-priority",
+        type=_fifo_priority,
+        default=None,
+        metavar="N",
+        help="fly with the process's threads under SCHED_FIFO (controller loop at N, 1..99; needs "
+        "CAP_SYS_NICE, e.g. root): a busy laptop then cannot delay controller ticks; refused "
+        "priority is reported and the flight runs at normal priority",
+    )
+    parser.add_argument(
         "--exit-after",
         type=float,
         default=None,
@@ -94,6 +103,17 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="print one JSON object {url, port, host, vehicle} when ready",
     )
     parser.set_defaults(func=run)
+
+
+def _fifo_priority(text: str) -> int:
+    """argparse type: a SCHED_FIFO priority 1..99."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= 99:
+        raise argparse.ArgumentTypeError(f"expected an integer 1..99, got {text!r}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -112,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
             record_dir=args.record_dir,
             record=not args.no_record,
             rate_hz=args.rate_hz,
+            realtime_priority=args.realtime_priority,
             controller=args.controller,
             gain_set=args.gain_set if args.controller == "mrac" else "default",
         )

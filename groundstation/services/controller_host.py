@@ -103,6 +103,7 @@ class ControllerHost:
         notices: NotificationCenter,
         recording: RecordingControl,
         rate_hz: float = 100.0,
+        realtime_priority: int | None = None,
         controller_factory: Callable[[ControllerChoice, float], Any] = build_controller,
     ) -> None:
         self.connection = connection
@@ -111,6 +112,7 @@ class ControllerHost:
         self.notices = notices
         self.recording = recording
         self.rate_hz = rate_hz
+        self.realtime_priority = realtime_priority
         self._factory = controller_factory
         self._lock = threading.RLock()
         self._runner: Any = None
@@ -204,6 +206,7 @@ class ControllerHost:
             recorder=recorder,
             rate_hz=self.rate_hz,
             lockstep=self.connection.lockstep,
+            realtime_priority=self.realtime_priority,
         )
         try:
             runner.check()

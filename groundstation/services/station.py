@@ -26,6 +26,7 @@ class StationConfig:
     record_dir: Path = Path("flights")
     record: bool = True
     rate_hz: float = 100.0
+    realtime_priority: int | None = None  # SCHED_FIFO level for the runner's flights (None: off)
     controller: str = "mrac"
     gain_set: str = "hover"
 
@@ -48,6 +49,7 @@ class Station:
             self.notices,
             self.recording,
             rate_hz=config.rate_hz,
+            realtime_priority=config.realtime_priority,
         )
         self.host.choose(ControllerChoice(config.controller, config.gain_set))
 

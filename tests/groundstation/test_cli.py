@@ -48,3 +48,12 @@ def test_json_reports_the_port_actually_bound() -> None:
     info = json.loads(lines[0])
     assert info["host"] == "127.0.0.1" and info["port"] > 0
     assert info["url"] == f"http://127.0.0.1:{info['port']}"
+
+
+def test_realtime_priority_out_of_range_is_refused_in_one_line() -> None:
+    out = qrbp("--no-vehicle", "--realtime-priority", "150")
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines()[-1] == (
+        "qrbp gcs: error: argument --realtime-priority: expected an integer 1..99, got '150'"
+    )
+    assert "Traceback" not in out.stderr

@@ -76,6 +76,9 @@ def needs_new_range(current: tuple[float, float], wanted: tuple[float, float]) -
     return outside or too_wide
 
 
+AXIS = {"grid": {"show": True, "stroke": "#e6e6e6", "width": 1}, "ticks": {"show": False}}
+"""uPlot's look (given axes replace its defaults): light grid lines, no tick marks."""
+
 SERIES = (
     {"label": "t (s)"},
     {"label": "measured", "stroke": "black", "width": 1.5},
@@ -109,6 +112,8 @@ class Chart:
                 series=SERIES,
                 title=self.label,
                 scales={"x": {"time": False}, "y": {"auto": False, "range": list(self.range)}},
+                # a y axis wide enough for "-0.025" (uPlot's default clips the minus sign)
+                axes=({**AXIS, "scale": "x"}, {**AXIS, "scale": "y", "size": 60}),
                 legend={"show": True},
                 height=170,
                 order=self.order,

@@ -18,6 +18,7 @@ from groundstation.panels.stand_geometry import (
     FIXED_ROOT,
     MOVING_ROOT,
     Primitive,
+    stand_floor_z_ned_m,
     stand_from_pose,
 )
 
@@ -32,17 +33,23 @@ GRID_COLOR = (170, 170, 175)
 
 @dataclass(frozen=True)
 class Airframe:
-    """Dimensions for drawing (metres, body FRD): biplane wings and four rotors."""
+    """Dimensions for drawing (metres, body FRD): biplane wings and four rotors.
+
+    The defaults are flight/model/qrbp.toml's (test_scene_geometry checks they agree); they are
+    used only when the vehicle file cannot be read."""
 
     span_m: float = 0.75
     chord_m: float = 0.29
-    gap_m: float = 0.30
-    rotor_radius_m: float = 0.09
+    gap_m: float = 0.5
+    rotor_radius_m: float = 0.0889
+    #: NED z of the ground below the start point: the centre of mass stands this high on the
+    #: trailing edges (the NED origin is the start, as for PX4's local position)
+    ground_z_ned_m: float = 0.2375
     rotor_positions_frd_m: tuple[tuple[float, float, float], ...] = (
-        (0.10, 0.28, -0.15),
-        (0.10, -0.28, -0.15),
-        (0.10, 0.28, 0.15),
-        (0.10, -0.28, 0.15),
+        (0.12, 0.2, 0.25),
+        (0.12, -0.2, -0.25),
+        (0.12, -0.2, 0.25),
+        (0.12, 0.2, -0.25),
     )
 
 
@@ -50,6 +57,7 @@ def load_airframe() -> Airframe:
     """Dimensions from MODEL's vehicle parameters when available (else the thesis's numbers)."""
     try:
         from flight.model.params import load_vehicle
+        from flight.sim.packing import tail_height_m
     except ImportError:
         return Airframe()
     try:
@@ -60,6 +68,7 @@ def load_airframe() -> Airframe:
             chord_m=p.wings.chord_m,
             gap_m=p.wings.gap_m,
             rotor_radius_m=p.rotor_model.prop_diameter_m / 2,
+            ground_z_ned_m=tail_height_m(p),
             rotor_positions_frd_m=positions or Airframe().rotor_positions_frd_m,
         )
     except (QrbpError, OSError):
@@ -69,7 +78,7 @@ def load_airframe() -> Airframe:
 def ground_grid_segments(
     half_width_m: float = GRID_HALF_WIDTH_M, cell_m: float = GRID_CELL_M
 ) -> FloatArray:
-    """The ground grid (z = 0) as line segments (n, 2, 3).
+    """The ground grid (in its own plane z = 0) as line segments (n, 2, 3).
 
     Lines, not viser's shader grid: the shader grid shades every ground pixel on each redraw,
     which in a software-rendered browser (no GPU) cost most of the frame (6.6 against 26 frames
@@ -104,8 +113,14 @@ class ScenePanel:
         scene.configure_default_lights(cast_shadow=False)
         scene.configure_environment_map(None)
         scene.add_light_ambient("/light/ambient", intensity=1.2)
-        scene.add_line_segments(
-            "/ground", ground_grid_segments(), GRID_COLOR, thickness=1.5, thickness_units="screen"
+        self.airframe = airframe
+        self.ground = scene.add_line_segments(
+            "/ground",
+            ground_grid_segments(),
+            GRID_COLOR,
+            thickness=1.5,
+            thickness_units="screen",
+            position=(0.0, 0.0, airframe.ground_z_ned_m),
         )
         scene.add_frame("/ned", axes_length=0.4, axes_radius=0.01)
         self.vehicle = scene.add_frame(
@@ -166,9 +181,12 @@ class ScenePanel:
         for root in self.stand:
             root.remove()
         self.stand = []
+        floor_z = self.airframe.ground_z_ned_m
         if tel is not None and name != "free":
             parts = stand_from_pose(name, tel.est.pos_ned_m, tel.est.q_wxyz)
             self.stand = draw_stand(self.ctx.client.scene, parts)
+            floor_z = stand_floor_z_ned_m(name, tel.est.pos_ned_m, tel.est.q_wxyz)
+        self.ground.position = (0.0, 0.0, floor_z)  # the grid is the floor the vehicle is on
 
     def update_pose(self) -> None:
         tel = self.ctx.station.connection.latest()

@@ -361,8 +361,21 @@ def stand_from_pose(
     name: str, pos_ned_m: Sequence[float], q_wxyz: Sequence[float]
 ) -> list[Primitive]:
     """The parts of stand ``name`` for a vehicle seen at this pose (hover if the attitude is bad)."""
+    pos, q = _sane_pose(pos_ned_m, q_wxyz)
+    return stand_primitives(name, mount_point_ned_m(name, pos, q), heading_rad(q))
+
+
+def stand_floor_z_ned_m(name: str, pos_ned_m: Sequence[float], q_wxyz: Sequence[float]) -> float:
+    """NED z of the floor the stand ``name`` stands on, for a vehicle seen at this pose."""
+    pos, q = _sane_pose(pos_ned_m, q_wxyz)
+    return mount_point_ned_m(name, pos, q)[2] + MOUNT_HEIGHT_M
+
+
+def _sane_pose(
+    pos_ned_m: Sequence[float], q_wxyz: Sequence[float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Position without NaN; a unit attitude quaternion (hover when the given one is bad)."""
     q = np.asarray(q_wxyz, float)
     norm = float(np.linalg.norm(q)) if np.all(np.isfinite(q)) else 0.0
     q = q / norm if norm > 0.5 else hover_quat(0.0)
-    pos = np.nan_to_num(np.asarray(pos_ned_m, float))
-    return stand_primitives(name, mount_point_ned_m(name, pos, q), heading_rad(q))
+    return np.nan_to_num(np.asarray(pos_ned_m, float)), q

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from groundstation.panels.scene import ground_grid_segments
 
@@ -18,3 +19,12 @@ def test_ground_grid_is_lines_on_the_ground_plane() -> None:
     along_east = segs[:7]
     np.testing.assert_allclose(along_east[:, 0, 0], np.arange(-3.0, 3.5, 1.0))
     np.testing.assert_allclose(along_east[:, 0, 0], along_east[:, 1, 0])
+
+
+def test_fallback_airframe_is_the_vehicle_file() -> None:
+    from groundstation.panels.scene import Airframe, load_airframe
+
+    fallback, loaded = Airframe(), load_airframe()
+    for name in ("span_m", "chord_m", "gap_m", "rotor_radius_m", "ground_z_ned_m"):
+        assert getattr(fallback, name) == pytest.approx(getattr(loaded, name)), name
+    np.testing.assert_allclose(fallback.rotor_positions_frd_m, loaded.rotor_positions_frd_m)

@@ -237,3 +237,22 @@ def test_scene_draws_the_stand_and_replaces_it_when_it_changes(panel: ScenePanel
     conn.connected = False
     panel.update_slow()
     assert stand_nodes(panel) == set()
+
+
+def test_the_ground_grid_is_the_floor_the_vehicle_stands_on(panel: ScenePanel) -> None:
+    from flight.model.params import load_vehicle
+    from flight.sim.packing import tail_height_m
+
+    # free: resting on the trailing edges, the centre of mass (the NED origin) is above the floor
+    assert panel.ground.position[2] == pytest.approx(tail_height_m(load_vehicle()))
+    assert 0.1 < panel.ground.position[2] < 0.5
+    conn = panel.ctx.station.connection
+    conn.stand, conn.connected = "pendulum", True
+    panel.update_slow()
+    floor = sg.stand_floor_z_ned_m("pendulum", POS_NED_M, hover_quat())
+    assert panel.ground.position[2] == pytest.approx(floor)
+    mount = sg.mount_point_ned_m("pendulum", POS_NED_M, hover_quat())
+    assert floor - mount[2] == pytest.approx(sg.MOUNT_HEIGHT_M)
+    conn.stand = "free"
+    panel.update_slow()
+    assert panel.ground.position[2] == pytest.approx(tail_height_m(load_vehicle()))

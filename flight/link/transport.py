@@ -62,12 +62,25 @@ def _drain_udp(sock: socket.socket, timeout_s: float) -> list[tuple[Any, bytes]]
     return out
 
 
+UDP_RECEIVE_BUFFER_BYTES = 1 << 20
+"""Asked of the kernel for each UDP socket (it caps at net.core.rmem_max, 208 KiB by default):
+a telemetry burst while the receiving thread waits for the GIL (2,000 msg/s from a vehicle, or a
+flood of garbage from another client) then queues instead of dropping the next command."""
+
+
+def _udp_socket() -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    with contextlib.suppress(OSError):  # best effort: a smaller buffer still works
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER_BYTES)
+    return sock
+
+
 class UdpIn:
     """Listen on HOST:PORT; send to every peer heard in the last :data:`PEER_TIMEOUT_S`."""
 
     def __init__(self, host: str, port: int) -> None:
         self.errors = 0
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock = _udp_socket()
         try:
             self._sock.bind((host, port))
         except OSError as err:
@@ -110,7 +123,7 @@ class UdpOut:
     def __init__(self, host: str, port: int) -> None:
         self.errors = 0
         self._target = (host, port)
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock = _udp_socket()
         try:
             self._sock.bind(("127.0.0.1" if _is_loopback(host) else "0.0.0.0", 0))
         except OSError as err:

@@ -146,7 +146,13 @@ def test_a_flood_from_one_client_does_not_break_another() -> None:
         rng = random.Random(3)
         for _ in range(300):
             noisy.transport.send(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 200))))
-        ack = good.command(mavlink2.MAV_CMD_REQUEST_MESSAGE, 148)
+        # UDP may drop the command when the flood overflows the socket's receive buffer; a real
+        # client retransmits an unanswered command (MAVSDK: 3 tries), so this one does too
+        ack = None
+        for _ in range(3):
+            ack = good.command(mavlink2.MAV_CMD_REQUEST_MESSAGE, 148, timeout_s=1.5)
+            if ack is not None:
+                break
         assert ack is not None and ack.result == mavlink2.MAV_RESULT_ACCEPTED
         good.close()
         noisy.close()

@@ -97,3 +97,20 @@ def test_tcp_server_drops_a_client_that_left() -> None:
     server.recv(0.2)
     server.send(b"after")  # must not raise
     server.close()
+
+
+def test_udp_sockets_ask_for_a_large_receive_buffer() -> None:
+    """A burst queues in the kernel instead of dropping the next command (capped by rmem_max)."""
+    import socket
+    from pathlib import Path
+
+    from flight.link.transport import UDP_RECEIVE_BUFFER_BYTES, UdpIn, UdpOut
+
+    cap = int(Path("/proc/sys/net/core/rmem_max").read_text())
+    expected = 2 * min(UDP_RECEIVE_BUFFER_BYTES, cap)  # Linux doubles the value for bookkeeping
+    for link in (UdpIn("127.0.0.1", 0), UdpOut("127.0.0.1", 9)):
+        try:
+            got = link._sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+            assert got >= expected
+        finally:
+            link.close()

@@ -20,7 +20,7 @@ from typing import Any
 from flight.errors import ConfigError, LinkError, SafetyError
 from flight.runner.runner import ControllerRunner, RunResult
 from flight.runner.states import RunnerState, Termination
-from flight.runner.summary import lateness_us, summarize
+from flight.runner.summary import summarize
 from flight.types import FlightController, Trajectory
 
 EPILOG = """\
@@ -155,9 +155,16 @@ def result_summary(result: RunResult) -> dict[str, Any]:
         reason=result.reason,
         outputs_zeroed=result.outputs_zeroed,
         disarmed=result.disarmed,
-        tick_lateness_us=lateness_us(result.ticks),
-        n_ticks=len(result.ticks),
+        tick_lateness_us={  # over every tick of the run, not only the kept window
+            "p50": result.timing.lateness_p50_us,
+            "p99": result.timing.lateness_p99_us,
+            "max": result.timing.lateness_max_us,
+        },
+        n_ticks=result.n_ticks,
     )
+    if result.ticks_dropped:
+        # tracking figures above are over the kept (newest) ticks; the flight log has them all
+        summary["ticks_in_tracking_summary"] = len(result.ticks)
     if result.errors:
         summary["errors"] = list(result.errors)
     return summary

@@ -23,6 +23,8 @@ import os
 import sys
 import threading
 import time
+from array import array
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -93,7 +95,12 @@ class RunnerStatus:
 
 @dataclass(frozen=True)
 class RunResult:
-    """What a finished run returns: why it ended, every tick, timing statistics."""
+    """What a finished run returns: why it ended, the ticks kept, timing statistics.
+
+    ``ticks`` are the newest ``max_history_ticks`` of the run (all of a thesis-length flight);
+    ``n_ticks`` counts every tick, and ``timing`` and ``wall_s`` cover all of them. The flight
+    log has every tick whatever the cap.
+    """
 
     termination: Termination
     reason: str
@@ -105,6 +112,12 @@ class RunResult:
     disarmed: bool
     errors: tuple[str, ...] = field(default_factory=tuple)
     origin_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    n_ticks: int = 0
+
+    @property
+    def ticks_dropped(self) -> int:
+        """Ticks older than the kept window (0 unless the run outlasted the history cap)."""
+        return max(0, self.n_ticks - len(self.ticks))
 
     @property
     def success(self) -> bool:
@@ -138,6 +151,10 @@ class _Abort(Exception):
         self.reason = reason
 
 
+DEFAULT_MAX_HISTORY_TICKS = 30_000
+"""Tick records a runner keeps in memory: 5 min at 100 Hz (the thesis's flights are 20-30 s)."""
+
+
 class ControllerRunner:
     """Flies ``controller`` along ``trajectory`` on ``vehicle``; see the module docstring.
 
@@ -165,6 +182,10 @@ class ControllerRunner:
         Opt-in: run the loop thread under Linux ``SCHED_FIFO`` at this priority (1..99) so other
         processes cannot delay ticks (needs CAP_SYS_NICE; refused -> an event is logged and the
         loop runs at normal priority). The loop sleeps every tick, so it cannot starve the CPU.
+    max_history_ticks
+        Tick records kept in memory (the newest; default 5 min at 100 Hz). A record is a few
+        kilobytes, so an unbounded hour at 100 Hz would hold gigabytes; the timing statistics
+        still cover every tick (two floats each), and the recorder writes every tick.
     """
 
     def __init__(
@@ -180,9 +201,12 @@ class ControllerRunner:
         landing: LandingConfig = LandingConfig(),  # noqa: B008
         start: StartConfig = StartConfig(),  # noqa: B008
         realtime_priority: int | None = None,
+        max_history_ticks: int = DEFAULT_MAX_HISTORY_TICKS,
     ):
         if not (np.isfinite(rate_hz) and 1.0 <= rate_hz <= 2000.0):
             raise SafetyError(f"runner rate_hz = {rate_hz!r}; expected 1..2000 Hz")
+        if max_history_ticks < 1:
+            raise SafetyError(f"runner max_history_ticks = {max_history_ticks!r}; expected >= 1")
         self._vehicle = vehicle
         self._controller = controller
         self._trajectory = trajectory
@@ -211,7 +235,11 @@ class ControllerRunner:
         self._origin = (0.0, 0.0, 0.0)
         self._last_lateness_s = 0.0
         self._last_tick_end_s = clock()
-        self._ticks: list[TickRecord] = []
+        self._ticks: deque[TickRecord] = deque(maxlen=int(max_history_ticks))
+        self._n_ticks = 0
+        self._first_wall_s: float | None = None
+        self._lateness_s = array("d")  # every tick's, for the run's timing statistics
+        self._compute_s = array("d")  # every stepped tick's controller time
         self._subscribers: list[Callable[[TickRecord], None]] = []
         self._thread: threading.Thread | None = None
         self._result: RunResult | None = None
@@ -230,7 +258,7 @@ class ControllerRunner:
                 state=self._state,
                 t_s=self._t_s,
                 last_lateness_s=self._last_lateness_s,
-                n_ticks=len(self._ticks),
+                n_ticks=self._n_ticks,
                 verdict=self._verdict,
                 reason=self._reason,
                 termination=self._termination,
@@ -254,7 +282,8 @@ class ControllerRunner:
     def history(self, last_n: int | None = None) -> list[TickRecord]:
         """The tick records so far (the newest ``last_n`` if given)."""
         with self._lock:
-            return list(self._ticks if last_n is None else self._ticks[-last_n:])
+            ticks = list(self._ticks)
+        return ticks if last_n is None else ticks[-last_n:]
 
     def check(self, settle_s: float = 3.0) -> None:
         """IDLE -> CHECKED: the vehicle answers, is healthy, disarmed, and its telemetry is valid.
@@ -524,6 +553,8 @@ class ControllerRunner:
             self._state = final
             self._reason = text
             ticks = tuple(self._ticks)
+            n_ticks, first_wall_s = self._n_ticks, self._first_wall_s
+            timing = TimingStats.from_samples(self._lateness_s, self._compute_s)
         self._log.event(
             self._run_t_s,
             "info" if termination.success else "error",
@@ -539,14 +570,13 @@ class ControllerRunner:
             reason=reason,
             state=final,
             ticks=ticks,
-            timing=TimingStats.from_samples(
-                [t.lateness_s for t in ticks], [t.compute_s for t in ticks if t.compute_s > 0]
-            ),
-            wall_s=(ticks[-1].wall_s - ticks[0].wall_s) if ticks else 0.0,
+            timing=timing,
+            wall_s=(ticks[-1].wall_s - first_wall_s) if ticks and first_wall_s is not None else 0.0,
             outputs_zeroed=zeroed,
             disarmed=disarmed,
             errors=tuple(errors),
             origin_ned_m=self._origin,
+            n_ticks=n_ticks,
         )
         self._done.set()
 
@@ -880,6 +910,12 @@ class ControllerRunner:
     def _record(self, rec: TickRecord) -> None:
         with self._lock:
             self._ticks.append(rec)
+            self._n_ticks += 1
+            if self._first_wall_s is None:
+                self._first_wall_s = rec.wall_s
+            self._lateness_s.append(rec.lateness_s)
+            if rec.compute_s > 0:
+                self._compute_s.append(rec.compute_s)
             self._t_s = rec.t_s
             self._run_t_s = rec.run_t_s
             self._last_lateness_s = rec.lateness_s

@@ -73,15 +73,3 @@ def summarize(
             "p99": float(np.percentile(compute_us, 99)) if compute_us.size else nan,
         },
     }
-
-
-def lateness_us(ticks: Sequence[TickRecord]) -> dict[str, float]:
-    """Tick lateness percentiles over all ticks (microseconds)."""
-    late = np.array([t.lateness_s for t in ticks], dtype=float) * 1e6
-    if not late.size:
-        return {"p50": float("nan"), "p99": float("nan"), "max": float("nan")}
-    return {
-        "p50": float(np.percentile(late, 50)),
-        "p99": float(np.percentile(late, 99)),
-        "max": float(late.max()),
-    }

@@ -259,3 +259,19 @@ def test_leaving_the_flight_area_aborts(vehicle):
     # it stopped near the fence top (0.5 m + 3 m margin), not far beyond it
     top = min(t.est.pos_ned_m[2] for t in result.ticks if t.est is not None)
     assert -4.5 < top < -3.0
+
+
+def test_tick_history_is_bounded_but_statistics_cover_every_tick(vehicle):
+    """An hour-long run must not hold every tick in memory; the figures still cover the run."""
+    runner = make(vehicle, max_history_ticks=50)
+    result = fly(runner)
+    assert result.termination is Termination.COMPLETED, result.reason
+    assert len(result.ticks) == 50 and len(runner.history()) == 50
+    assert result.n_ticks > 100 and result.ticks_dropped == result.n_ticks - 50
+    assert runner.status().n_ticks == result.n_ticks
+    assert result.timing.n_ticks == result.n_ticks  # lateness of every tick, not the kept 50
+    assert result.ticks[-1].state in ("LANDING", "DISARMED")  # the newest are kept
+    # wall time from the first tick of the run, not of the kept window
+    assert result.wall_s > result.ticks[-1].wall_s - result.ticks[0].wall_s
+    with pytest.raises(SafetyError, match="max_history_ticks"):
+        make(vehicle, max_history_ticks=0)

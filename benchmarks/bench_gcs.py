@@ -345,10 +345,28 @@ def phase_flood(browser: Any, rate_hz: float, clicks: int) -> dict[str, Any]:
         flood.close()
 
 
-def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
+def runner_lateness(runner: Any, period_s: float) -> dict[str, Any]:
+    """The flight's tick lateness (ms) and ticks late by more than 3 periods (the watchdog's HOLD)."""
+    late = np.array([t.lateness_s for t in runner.history()]) * 1e3
+    if not late.size:
+        return {"n": 0}
+    return {
+        "n": int(late.size),
+        "p50": round(float(np.percentile(late, 50)), 2),
+        "p99": round(float(np.percentile(late, 99)), 2),
+        "max": round(float(late.max()), 1),
+        "over_3_periods": int((late > 3e3 * period_s).sum()),
+    }
+
+
+def phase_flight(browser: Any, clicks: int, realtime_priority: int | None) -> dict[str, Any]:
     station = Station(
         StationConfig(
-            record=False, record_dir=Path(mkdtemp()), controller="baseline", gain_set="default"
+            record=False,
+            record_dir=Path(mkdtemp()),
+            controller="baseline",
+            gain_set="default",
+            realtime_priority=realtime_priority,
         )
     )
     station.open_vehicle()
@@ -392,6 +410,7 @@ def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
         flight = (received["bytes"] - b0) / flight_s
         frames = (received["frames"] - f0) / flight_s
         status = station.host.status()
+        lateness = runner_lateness(station.host.runner, 1.0 / station.host.rate_hz)
         clicks_ms = estop_to_link(page, sent, clicks)
         clicks_locator = estop_to_link(page, sent, clicks, how="locator")
         # the same with this browser's live 3D view off (software WebGL redraws are the cost)
@@ -405,6 +424,8 @@ def phase_flight(browser: Any, clicks: int) -> dict[str, Any]:
             "flight_reason": status.reason,
             "flight_wall_s": round(flight_s, 1),
             "page_frame_rate_hz_flight": round(fps_flight, 1),
+            "runner_realtime_priority": realtime_priority,
+            "runner_tick_lateness_ms": lateness,
             "bytes_per_s_to_one_browser_flight": round(flight),
             "mib_per_s_to_one_browser_flight": round(flight / 2**20, 3),
             "ws_frames_per_s_flight": round(frames, 1),
@@ -425,6 +446,13 @@ def main() -> int:
         "--flood-hz", type=float, default=2000.0, help="ODOMETRY messages per second in phase 1"
     )
     parser.add_argument("--clicks", type=int, default=10, help="clicks per latency figure")
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=None,
+        metavar="N",
+        help="fly phase 2 as 'qrbp gcs --realtime-priority N' (SCHED_FIFO; needs root)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
@@ -435,7 +463,7 @@ def main() -> int:
         try:
             result = {
                 "flood": phase_flood(browser, args.flood_hz, args.clicks),
-                "flight": phase_flight(browser, args.clicks),
+                "flight": phase_flight(browser, args.clicks, args.realtime_priority),
             }
         finally:
             browser.close()

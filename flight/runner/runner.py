@@ -217,6 +217,8 @@ class ControllerRunner:
         self.start_cfg = start
         self.lockstep = lockstep
         self.realtime_priority = realtime_priority
+        #: why the asked real-time priority was refused (None: not asked, or granted)
+        self.realtime_refused: str | None = None
         self._clock = clock
         self._lock = threading.RLock()
         self._send_lock = threading.Lock()
@@ -603,7 +605,8 @@ class ControllerRunner:
                 level = int(prio) if tid == me else max(1, int(prio) - 1)
                 os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(level))
         except (PermissionError, OSError) as err:
-            self._log.event(0.0, "warning", f"real-time priority {prio} refused: {err}")
+            self.realtime_refused = f"real-time priority {prio} refused: {err}"
+            self._log.event(0.0, "warning", self.realtime_refused)
             _restore_sched(before)
             return lambda: None
         interval = sys.getswitchinterval()

@@ -120,6 +120,7 @@ class ControllerHost:
         self._trajectory_name = ""
         self._commanded = np.full(N_CH, np.nan)
         self._commanded_until_s = -np.inf
+        self._priority_reported_for: Any = None
         self.last_command_monotonic_s = float("nan")
         """When the last control action reached the vehicle (for the click-to-link benchmark)."""
         connection.add_sample_listener(self._on_sample)
@@ -327,6 +328,17 @@ class ControllerHost:
             self._commanded_until_s = time.monotonic() + 0.5
         if math.isfinite(rec.setpoint.yaw_rad):
             self.connection.heading_rad = float(rec.setpoint.yaw_rad)
+        self._report_priority_refusal()
+
+    def _report_priority_refusal(self) -> None:
+        """Once per flight: the asked real-time priority was refused (the flight goes on)."""
+        runner = self._runner
+        refused = getattr(runner, "realtime_refused", None)
+        if refused and runner is not self._priority_reported_for:
+            self._priority_reported_for = runner
+            self.notices.warning(
+                "Normal priority", f"{refused}; the controller runs at normal priority"
+            )
 
     def commanded_now(self) -> np.ndarray | None:
         with self._lock:

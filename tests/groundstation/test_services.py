@@ -227,3 +227,22 @@ def test_overlay_keeps_both_series_vertices_on_one_axis() -> None:
     np.testing.assert_array_equal(t, [0.0, 0.5, 1.0, 1.5, 2.0, 3.0])
     assert np.nanmax(ya) == 5.0 and np.nanmin(yb) == -4.0  # peaks of both survive the merge
     assert np.isnan(ya[-1]) and np.isnan(yb[0])  # outside its own span: no value
+
+
+def test_refused_realtime_priority_becomes_one_warning_per_flight(tmp_path: Path) -> None:
+    from types import SimpleNamespace
+
+    from groundstation.services.notifications import Level
+    from groundstation.services.station import Station, StationConfig
+
+    station = Station(StationConfig(record_dir=tmp_path, realtime_priority=50))
+    assert station.host.realtime_priority == 50
+    host = station.host
+    host._runner = SimpleNamespace(realtime_refused="real-time priority 50 refused: EPERM")
+    for _ in range(3):  # every tick of the flight asks; one notice
+        host._report_priority_refusal()
+    warnings = [n for n in station.notices.recent() if n.level is Level.WARNING]
+    assert len(warnings) == 1 and "refused: EPERM" in warnings[0].body
+    host._runner = SimpleNamespace(realtime_refused="real-time priority 50 refused: EPERM")
+    host._report_priority_refusal()  # the next flight's runner: told again
+    assert len([n for n in station.notices.recent() if n.level is Level.WARNING]) == 2

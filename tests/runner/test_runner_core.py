@@ -275,3 +275,12 @@ def test_tick_history_is_bounded_but_statistics_cover_every_tick(vehicle):
     assert result.wall_s > result.ticks[-1].wall_s - result.ticks[0].wall_s
     with pytest.raises(SafetyError, match="max_history_ticks"):
         make(vehicle, max_history_ticks=0)
+
+
+def test_refused_realtime_priority_is_reported_and_the_flight_goes_on(vehicle):
+    runner = make(vehicle, realtime_priority=150)  # outside 1..99: the kernel refuses it
+    result = fly(runner)
+    assert result.termination is Termination.COMPLETED, result.reason
+    assert runner.realtime_refused is not None
+    assert runner.realtime_refused.startswith("real-time priority 150 refused")
+    assert make(vehicle).realtime_refused is None

@@ -120,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
     from groundstation.services.access import check_bind
 
     check_bind(args.host, args.token)  # before the heavy imports: a refusal is instant
+    from flight.errors import LinkError
     from groundstation.panels.app import GcsServer
     from groundstation.services.station import Station, StationConfig
 
@@ -140,7 +141,21 @@ def run(args: argparse.Namespace) -> int:
     server = None
     try:
         if not args.no_vehicle:
-            station.open_vehicle()
+            what = (
+                args.connect or "the simulated vehicle (the first run compiles the model: ~1 min)"
+            )
+            print(f"qrbp gcs: connecting to {what} ...", file=sys.stderr, flush=True)
+            try:
+                station.open_vehicle()
+            except LinkError as err:
+                # a ground station is often up before the vehicle: serve the page anyway
+                print(
+                    f"qrbp gcs: {err}; starting without a vehicle (connect from the page: "
+                    "Vehicle > Connection)",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                station.notices.warning("Not connected", str(err))
         server = GcsServer(station, host=args.host, port=args.port, token=args.token)
         info = {
             "url": server.url,

@@ -35,6 +35,9 @@ def health_markdown(h: object) -> str:
     return "| | |\n|---|---|\n" + "\n".join(f"| {k} | {v} |" for k, v in rows)
 
 
+DEFAULT_VEHICLE_URL = "udpin:0.0.0.0:14540"  # where PX4 (and PX4 SITL) sends to a companion
+
+
 class HealthPanel:
     """Health table, and connecting: a URL for a real vehicle, or the embedded simulated one."""
 
@@ -49,7 +52,9 @@ class HealthPanel:
             "software-rendered browsers; plots and controls stay live)",
         )
         with gui.add_folder("Connection", expand_by_default=False):
-            self.url = gui.add_text("Vehicle URL", initial_value="udpin:0.0.0.0:14540")
+            self.url = gui.add_text(
+                "Vehicle URL", initial_value=ctx.station.config.connect_url or DEFAULT_VEHICLE_URL
+            )
             self.connect = gui.add_button("Connect to URL", icon=viser.Icon.PLUG)
             self.simulate = gui.add_button("Start simulated vehicle", icon=viser.Icon.CPU)
             self.disconnect = gui.add_button("Disconnect", icon=viser.Icon.PLUG_X)

@@ -57,3 +57,21 @@ def test_realtime_priority_out_of_range_is_refused_in_one_line() -> None:
         "qrbp gcs: error: argument --realtime-priority: expected an integer 1..99, got '150'"
     )
     assert "Traceback" not in out.stderr
+
+
+def test_absent_vehicle_at_start_serves_the_page_without_one() -> None:
+    """The ground station is often up before the vehicle: no refusal, a clear line, the page."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # free: nobody will send a heartbeat there
+    out = qrbp(
+        "--connect", f"udpin:127.0.0.1:{port}", "--port", "0", "--exit-after", "0.5", "--json"
+    )
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1])["vehicle"] == "no vehicle"
+    assert (
+        f"qrbp gcs: udpin:127.0.0.1:{port}: no autopilot heartbeat within 10 s; starting "
+        "without a vehicle" in out.stderr
+    )

@@ -13,8 +13,10 @@ socket (EMERGENCY STOP clicks).
 
 Phase 2, live flight: the embedded simulated vehicle (LINK's ``sim:``) flies the short hover
 profile armed from the page; the websocket frames the browser receives are counted (all of them:
-plots, 3D pose, text) and divided by the flight's wall time. Click -> command is measured there
-too, against the moment the COMMAND_LONG leaves through the ground station's link.
+plots, 3D pose, text) and divided by the flight's wall time. While it flies, presses of a
+harmless button ("Preview in 3D") are timed to their server callback; after landing, EMERGENCY
+STOP presses are timed to the moment the COMMAND_LONG leaves through the ground station's link
+(with the live 3D view on, then off).
 
 Clicks are mouse presses at the button's centre (see :func:`press`); the figure Playwright's
 ``locator.click()`` gives is printed next to it, labelled, because it adds the harness's own
@@ -40,6 +42,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 from groundstation.panels.app import GcsServer
+from groundstation.panels.trajectories import TrajectoryPanel
 from groundstation.services.controller_host import ControllerChoice
 from groundstation.services.station import Station, StationConfig
 
@@ -243,6 +246,21 @@ def estop_to_link(page: Any, arrivals: list[float], n: int, how: str = "press") 
     return out
 
 
+def presses_to_callback(page: Any, name: str, calls: list[float], n: int) -> list[float]:
+    """Press button ``name`` n times; ``calls`` gets the monotonic time its server callback runs."""
+    out = []
+    for _ in range(n):
+        before = len(calls)
+        t0 = press(page, name)
+        deadline = t0 + 10
+        while len(calls) == before and time.monotonic() < deadline:
+            time.sleep(0.001)
+        if len(calls) > before:
+            out.append(calls[before] - t0)
+        time.sleep(0.2)
+    return out
+
+
 def stats_ms(values: list[float]) -> dict[str, float]:
     if not values:
         return {"n": 0}
@@ -382,6 +400,14 @@ def phase_flight(browser: Any, clicks: int, realtime_priority: int | None) -> di
             sent.append(time.monotonic())
 
     link.send = timed_send
+    preview_calls: list[float] = []
+    original_preview = TrajectoryPanel._preview
+
+    def timed_preview(self: Any) -> None:
+        preview_calls.append(time.monotonic())
+        original_preview(self)
+
+    TrajectoryPanel._preview = timed_preview  # type: ignore[method-assign]
     try:
         page, received = open_page(browser, server.url)
         page.get_by_role("button", name="Take control").click()
@@ -401,6 +427,10 @@ def phase_flight(browser: Any, clicks: int, realtime_priority: int | None) -> di
         page.get_by_role("button", name="Start").click()
         b0, f0, t0 = received["bytes"], received["frames"], time.monotonic()
         fps_flight = frame_rate(page)  # 3 s of the flight, the vehicle moving in the 3D view
+        # clicks while it flies: a harmless button (Preview in 3D), press -> its server callback
+        # (E-STOP would end the flight; the callback -> link part is measured after landing)
+        page.get_by_role("tab", name="Trajectory").click()
+        in_flight = presses_to_callback(page, "Preview in 3D", preview_calls, min(clicks, 10))
         while (
             station.host.status().state not in ("DISARMED", "ABORTED")
             and time.monotonic() < t0 + 60
@@ -430,11 +460,13 @@ def phase_flight(browser: Any, clicks: int, realtime_priority: int | None) -> di
             "mib_per_s_to_one_browser_flight": round(flight / 2**20, 3),
             "ws_frames_per_s_flight": round(frames, 1),
             "bytes_per_s_to_one_browser_idle": round(idle),
-            "click_to_command_on_link_ms": stats_ms(clicks_ms),
+            "click_to_server_callback_ms_in_flight": stats_ms(in_flight),
+            "click_to_command_on_link_ms_after_landing": stats_ms(clicks_ms),
             "playwright_locator_click_to_command_on_link_ms": stats_ms(clicks_locator),
             "click_to_command_on_link_ms_live_3d_off": stats_ms(clicks_3d_off),
         }
     finally:
+        TrajectoryPanel._preview = original_preview  # type: ignore[method-assign]
         link.send = original_send
         server.close()
         station.close()

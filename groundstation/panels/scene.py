@@ -24,8 +24,11 @@ from groundstation.panels.stand_geometry import (
 
 FloatArray = NDArray[np.float64]
 
-POSE_DEADBAND_M = 0.005
-POSE_DEADBAND_Q = 1e-6  # 1 - |q . q_last|: about 0.16 deg
+# Pose dead band: estimator noise at rest (a few mm, a few tenths of a degree) would otherwise
+# redraw the scene at the full pose rate, and each redraw costs a software-rendered browser most
+# of a core; 1 cm and 0.5 deg are a pixel or two at the default camera distance.
+POSE_DEADBAND_M = 0.01
+POSE_DEADBAND_Q = 1e-5  # 1 - |q . q_last|: about 0.5 deg
 GRID_HALF_WIDTH_M = 10.0
 GRID_CELL_M = 1.0
 GRID_COLOR = (170, 170, 175)

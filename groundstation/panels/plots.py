@@ -9,6 +9,7 @@ new sample arrived: that bounds the bytes per browser whatever the flight length
 from __future__ import annotations
 
 import math
+import threading
 from typing import Any
 
 import numpy as np
@@ -131,27 +132,58 @@ class Chart:
 
 
 class PlotsPanel:
+    """The right-hand panel: a figure selector (Fig. 5.1/5.3 or 5.2/5.4), a window, three charts.
+
+    Only the chosen figure's charts exist in the page: a hidden tab's charts would still be sent
+    and redrawn 10 times a second (viser does not tell the server which tab is shown), which
+    doubled the bytes per browser and the page's plotting work.
+    """
+
     def __init__(self, ctx: ClientContext, max_points: int = 200) -> None:
         self.ctx = ctx
         self.max_points = max_points
         gui = ctx.client.gui
         self.panel = gui.add_panel()
-        self.charts: list[Chart] = []
-        self._revision = -1
-        series = ctx.station.history.series(30.0, max_points)
-        for i, (tab_label, charts) in enumerate(LAYOUT):
-            tab = self.panel.add_tab(tab_label)
-            with tab:
-                if i == 0:
-                    self.window = gui.add_dropdown(
-                        "Window", list(WINDOWS), initial_value="last 30 s", order=0
-                    )
-            for k, (channel, label, scale) in enumerate(charts):
-                data = plot_data(series, channel, scale)
-                self.charts.append(Chart(ctx, tab, channel, label, scale, float(k + 1), data))
+        self.layouts = dict(LAYOUT)
+        # a viser panel takes content through tabs only: one tab, the figure chosen inside it
+        self.tab = self.panel.add_tab("Live plots")
+        with self.tab:
+            self.figure = gui.add_dropdown(
+                "Figure", list(self.layouts), initial_value=LAYOUT[0][0], order=0
+            )
+            self.window = gui.add_dropdown(
+                "Window", list(WINDOWS), initial_value="last 30 s", order=0.5
+            )
+        # docked and sized before the charts exist, so each is created at its final width
         self.panel.dock_right()
         self.panel.set_width(460)
+        self.charts: list[Chart] = []
+        self._revision = -1
+        self._lock = threading.Lock()  # the figure callback and the update loop are two threads
+        self._build_charts()
+        self.figure.on_update(lambda _: self._build_charts())
         self.window.on_update(lambda _: self.update(force=True))
+
+    def _build_charts(self) -> None:
+        with self._lock:
+            for chart in self.charts:
+                chart.handle.remove()
+            self.charts = self._new_charts()
+
+    def _new_charts(self) -> list[Chart]:
+        series = self.ctx.station.history.series(WINDOWS[self.window.value], self.max_points)
+        return [
+            Chart(
+                self.ctx,
+                self.tab,
+                channel,
+                label,
+                scale,
+                float(k + 1),
+                plot_data(series, channel, scale),
+            )
+            for k, (channel, label, scale) in enumerate(self.layouts[self.figure.value])
+        ]
 
     def update(self, force: bool = False) -> None:
         history = self.ctx.station.history
@@ -159,6 +191,6 @@ class PlotsPanel:
             return
         self._revision = history.revision
         series = history.series(WINDOWS[self.window.value], self.max_points)
-        with self.ctx.client.atomic():
+        with self._lock, self.ctx.client.atomic():
             for chart in self.charts:
                 chart.update(series)

@@ -97,6 +97,25 @@ def test_page_loads_and_scene_renders(page: Any, gcs: GcsServer, tmp_path: Path)
     assert page.get_by_role("button", name="Share").count() == 0
 
 
+def choose(page: Any, label: str, option: str) -> None:
+    """Pick ``option`` in viser's dropdown ``label`` (a Mantine combobox, not a <select>)."""
+    page.get_by_label(label).click()
+    page.get_by_role("option", name=option).click()
+
+
+def test_figure_selector_shows_one_figure_at_a_time(page: Any, gcs: GcsServer) -> None:
+    page.get_by_text("x north (m)").wait_for(timeout=30_000)
+    assert page.get_by_text("φ roll (deg)").count() == 0  # the lateral charts are not in the page
+    choose(page, "Figure", "Lateral (Fig. 5.2/5.4)")
+    page.get_by_text("φ roll (deg)").wait_for(timeout=10_000)
+    assert page.get_by_text("y east (m)").count() == 1
+    assert page.get_by_text("x north (m)").count() == 0
+    ui = next(iter(gcs.clients().values()))
+    assert [c.channel for c in ui.plots.charts] == ["y", "roll", "yaw"]
+    choose(page, "Figure", "Longitudinal (Fig. 5.1/5.3)")
+    page.get_by_text("x north (m)").wait_for(timeout=10_000)
+
+
 def test_upload_through_the_widget(page: Any, gcs: GcsServer, shared_dir: Path) -> None:
     try:
         take_control(page)

@@ -231,34 +231,27 @@ def ownership_round_trips(page: Any, n: int, how: str = "press") -> list[float]:
     return out
 
 
+def press_latencies(
+    page: Any, name: str, events: list[float], n: int, how: str = "press", pause_s: float = 0.3
+) -> list[float]:
+    """Press button ``name`` n times; ``events`` gets the monotonic time of what each press
+    causes (a disarm reaching the link, a server callback); returns press -> event, seconds."""
+    out = []
+    for _ in range(n):
+        before = len(events)
+        t0 = press(page, name, how)
+        deadline = t0 + 10
+        while len(events) == before and time.monotonic() < deadline:
+            time.sleep(0.001)
+        if len(events) > before:
+            out.append(events[before] - t0)
+        time.sleep(pause_s)
+    return out
+
+
 def estop_to_link(page: Any, arrivals: list[float], n: int, how: str = "press") -> list[float]:
-    """EMERGENCY STOP clicks; ``arrivals`` gets the monotonic time each disarm reaches the link."""
-    out = []
-    for _ in range(n):
-        before = len(arrivals)
-        t0 = press(page, "EMERGENCY STOP", how)
-        deadline = t0 + 10
-        while len(arrivals) == before and time.monotonic() < deadline:
-            time.sleep(0.001)
-        if len(arrivals) > before:
-            out.append(arrivals[before] - t0)
-        time.sleep(0.3)
-    return out
-
-
-def presses_to_callback(page: Any, name: str, calls: list[float], n: int) -> list[float]:
-    """Press button ``name`` n times; ``calls`` gets the monotonic time its server callback runs."""
-    out = []
-    for _ in range(n):
-        before = len(calls)
-        t0 = press(page, name)
-        deadline = t0 + 10
-        while len(calls) == before and time.monotonic() < deadline:
-            time.sleep(0.001)
-        if len(calls) > before:
-            out.append(calls[before] - t0)
-        time.sleep(0.2)
-    return out
+    """EMERGENCY STOP presses; ``arrivals`` gets the time each disarm reaches the link."""
+    return press_latencies(page, "EMERGENCY STOP", arrivals, n, how)
 
 
 def stats_ms(values: list[float]) -> dict[str, float]:
@@ -430,7 +423,9 @@ def phase_flight(browser: Any, clicks: int, realtime_priority: int | None) -> di
         # clicks while it flies: a harmless button (Preview in 3D), press -> its server callback
         # (E-STOP would end the flight; the callback -> link part is measured after landing)
         page.get_by_role("tab", name="Trajectory").click()
-        in_flight = presses_to_callback(page, "Preview in 3D", preview_calls, min(clicks, 10))
+        in_flight = press_latencies(
+            page, "Preview in 3D", preview_calls, min(clicks, 10), pause_s=0.2
+        )
         while (
             station.host.status().state not in ("DISARMED", "ABORTED")
             and time.monotonic() < t0 + 60

@@ -53,7 +53,7 @@ from flight.control.output_mrac import (
     output_mrac_step,
 )
 from flight.control.thrust_maps import Calibration
-from flight.model.frames import quat_to_rotation
+from flight.model.frames import quat_to_rotation, wrap_pi
 from flight.types import (
     U1_RANGE,
     U_MOMENT_RANGE,
@@ -326,10 +326,6 @@ def _norm(a: Mat) -> float:
     return math.sqrt(float(np.vdot(a, a)))
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def step(
     params: ControllerParams,
     state: ControllerState,
@@ -360,7 +356,7 @@ def step(
     # the pitch error the loop sees is limited (a pitch-rate limit): a step of the command by
     # 90 deg (the switch back to quadcopter mode) otherwise asked for a pitch moment the split
     # of eq. 3.57-3.58 could only give with full collective thrust, and the vehicle shot up
-    e_theta = _wrap(fr.theta_rad - state.theta_cmd_rad)
+    e_theta = wrap_pi(fr.theta_rad - state.theta_cmd_rad)
     e_theta = max(-PITCH_ERROR_MAX_RAD, min(PITCH_ERROR_MAX_RAD, e_theta))
     lim = g.limits.position_error_max_m
     pos_err = [max(-lim, min(lim, float(v))) for v in fr.pos_err]  # command limit: gains.Limits

@@ -190,8 +190,9 @@ def longitudinal_pitch_rad(q_wxyz: Array, heading_rad: float = 0.0) -> float:
 QUAD_MODE_ABOVE_PITCH_RAD = np.pi / 4
 
 
-def _wrap_pi(a: float) -> float:
-    return float((a + np.pi) % (2 * np.pi) - np.pi)
+def wrap_pi(a: float) -> float:
+    """An angle wrapped into [-pi, pi)."""
+    return float((a + np.pi) % (2.0 * np.pi) - np.pi)
 
 
 def thesis_angles(
@@ -211,6 +212,6 @@ def thesis_angles(
         quad_mode = theta > QUAD_MODE_ABOVE_PITCH_RAD
     if quad_mode:
         roll_p, _, yaw_p = quat_to_p_euler(q_wxyz)
-        return _wrap_pi(heading_rad - yaw_p), theta, roll_p
+        return wrap_pi(heading_rad - yaw_p), theta, roll_p
     roll, _, yaw = quat_to_euler_zyx(q_wxyz)
-    return roll, theta, _wrap_pi(yaw - heading_rad)
+    return roll, theta, wrap_pi(yaw - heading_rad)

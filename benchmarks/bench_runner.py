@@ -63,8 +63,8 @@ def run_case(
     rate_hz: float, seconds: float, kind: str, priority: int | None, controller_name: str | None
 ) -> dict[str, float | int | str | None]:
     from flight.runner import ControllerRunner
-    from flight.runner.cli import build_controller
     from flight.trajectory.profiles import hover_profile
+    from qrbp.commands.fly import build_controller
 
     with _vehicle(kind, rate_hz) as vehicle:
         traj = hover_profile(altitude_m=1.0, climb_rate_m_s=0.5, hold_s=seconds)

@@ -18,12 +18,12 @@ from collections.abc import Sequence
 
 #: subcommand -> (module, one-line help). Order is the order of ``qrbp --help``.
 COMMANDS: dict[str, tuple[str, str]] = {
-    "gcs": ("groundstation.cli", "browser ground station (simulated vehicle by default)"),
-    "simulate": ("flight.simulate_cli", "closed-loop numerical simulation, no network"),
-    "sim": ("qrbp.sim_cli", "simulated PX4-like MAVLink vehicle (optionally on a stand)"),
-    "fly": ("flight.runner.cli", "fly the controllers over MAVLink (the runner)"),
-    "bench": ("bench.cli", "thrust/torque stand procedures, fits and attitude fixtures"),
-    "log": ("flight.log.cli", "review MCAP, PX4 ULog and laboratory logs"),
+    "gcs": ("qrbp.commands.gcs", "browser ground station (simulated vehicle by default)"),
+    "simulate": ("qrbp.commands.simulate", "closed-loop numerical simulation, no network"),
+    "sim": ("qrbp.commands.sim", "simulated PX4-like MAVLink vehicle (optionally on a stand)"),
+    "fly": ("qrbp.commands.fly", "fly the controllers over MAVLink (the runner)"),
+    "bench": ("qrbp.commands.bench", "thrust/torque stand procedures, fits and attitude fixtures"),
+    "log": ("qrbp.commands.log", "review MCAP, PX4 ULog and laboratory logs"),
 }
 
 

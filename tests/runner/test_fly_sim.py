@@ -28,9 +28,9 @@ from flight.runner import (
     Termination,
     WatchdogConfig,
 )
-from flight.runner.cli import build_controller
 from flight.trajectory.profiles import hover_profile
 from qrbp.cli import main as qrbp_main
+from qrbp.commands.fly import build_controller
 
 from .proxy import UdpProxy, fuzz_bytes, random_datagram, rewrite_fields, valid_garbage
 

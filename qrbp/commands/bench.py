@@ -113,13 +113,9 @@ def _selected_bench_command() -> str | None:
 
 
 def _register_fixture(p: argparse.ArgumentParser) -> None:
-    try:
-        from bench.fixtures import cli as fixture_cli
-    except ImportError as err:  # FIXTURES owns it; keep the bench usable without it
-        msg = f"bench.fixtures.cli is not available: {err}"
-        p.set_defaults(func=lambda args: _fail(msg))
-        return
-    fixture_cli.register(p)
+    from qrbp.commands import fixture
+
+    fixture.register(p)
 
 
 def _fail(msg: str) -> int:

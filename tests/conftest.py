@@ -17,8 +17,7 @@ from typing import Any
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
+DATA = Path(__file__).resolve().parent / "data"
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -39,11 +38,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 
 @pytest.fixture(scope="session")
-def shared_dir() -> Path:
-    """The read-only ../shared folder (thesis, data)."""
-    if not SHARED.is_dir():
-        pytest.fail(f"shared data folder not found at {SHARED}")
-    return SHARED
+def data_dir() -> Path:
+    """tests/data: the real logs, trajectories and tables the tests read (docs/data-sources.md)."""
+    return DATA
 
 
 # Debian's Chromium driven by Playwright through ``executable_path``; never ``playwright

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import tomllib
 from dataclasses import replace
 from pathlib import Path
@@ -217,7 +218,37 @@ def test_baseline_has_no_adaptation() -> None:
     assert np.all(c.state.longitudinal.k_tilde == 0) and np.all(c.state.k_dyn == 0)
 
 
-def test_gain_files_are_documented(shared_dir: Path) -> None:
+APPENDIX_A = Path(__file__).resolve().parents[2] / "docs" / "thesis" / "appendix-a.md"
+
+
+def _appendix_a_magnitudes() -> set[float]:
+    """|value| of every entry of the two parameter tables of Appendix A.1 (the excerpt's lines
+    ``NNNN| name<TAB>hover<TAB>forward``; ``$1 \\cdot 10^{-3}$`` is 1e-3)."""
+    values = set()
+    for line in APPENDIX_A.read_text().splitlines():
+        cells = line.partition("| ")[2].split("\t")
+        for cell in cells[1:] if len(cells) == 3 else []:
+            m = re.fullmatch(r"\$?(-?[\d.]+)(?: \\cdot 10\^\{(-?\d+)\})?\$?", cell.strip())
+            if m:
+                values.add(round(abs(float(m[1]) * 10 ** int(m[2] or 0)), 9))
+    return values
+
+
+def test_gain_files_are_documented() -> None:
+    """Every value a gain file marks ``# Appendix A`` is printed in the thesis's Appendix A.1
+    (magnitudes: the sign of K_dphi is a documented decision); the rest are marked DEFAULT."""
+    thesis = _appendix_a_magnitudes()
+    assert {0.15, 30.0, 5.0, 1.5, 0.06, 1.12, 0.25, 0.8, 0.1, 3e-3, 2e-3, 1e-3, 1e-2} <= thesis
+    checked = 0
     for path in GAINS_DIR.glob("*.toml"):
         text = path.read_text()
         assert "DEFAULT" in text and "Appendix A" in text, path
+        for line in text.splitlines():
+            code, _, comment = line.partition("#")
+            if not comment.strip().startswith("Appendix A") or "=" not in code:
+                continue
+            value = tomllib.loads(code)
+            for number in np.ravel(list(value.values())):
+                assert round(abs(float(number)), 9) in thesis, f"{path.name}: {line}"
+                checked += 1
+    assert checked > 100

@@ -116,10 +116,10 @@ def test_figure_selector_shows_one_figure_at_a_time(page: Any, gcs: GcsServer) -
     page.get_by_text("x north (m)").wait_for(timeout=10_000)
 
 
-def test_upload_through_the_widget(page: Any, gcs: GcsServer, shared_dir: Path) -> None:
+def test_upload_through_the_widget(page: Any, gcs: GcsServer, data_dir: Path) -> None:
     try:
         take_control(page)
-        data = (shared_dir / "data/acsl_trajectories/takeoff_1meter.json").read_bytes()
+        data = (data_dir / "acsl_trajectories/takeoff_1meter.json").read_bytes()
         before = len(gcs.station.store.entries())
         upload(page, "takeoff_1meter.json", data)
         wait_until(

@@ -138,13 +138,13 @@ def test_history_window_longer_than_recent_uses_whole_buffer() -> None:
 # ------------------------------------------------------------------------------ trajectory store
 
 
-def test_store_profiles_and_uploads(shared_dir: Path) -> None:
+def test_store_profiles_and_uploads(data_dir: Path) -> None:
     store = TrajectoryStore(preview_points=100)
     hover = store.add_profile("hover", altitude_m=1.5)
     assert hover.kind == "profile" and "1.50 m high" in hover.summary
     assert hover.preview_ned_m.shape == (100, 3)
     assert hover.preview_ned_m[:, 2].min() == pytest.approx(-1.5)
-    data = (shared_dir / "data/acsl_trajectories/forward_trajectory_0p5.json").read_bytes()
+    data = (data_dir / "acsl_trajectories/forward_trajectory_0p5.json").read_bytes()
     fwd = store.upload("forward_trajectory_0p5.json", data)
     assert fwd.kind == "file" and fwd.trajectory.duration_s == pytest.approx(4.2)
     assert store.selected is None

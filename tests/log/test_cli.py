@@ -12,7 +12,7 @@ import pytest
 from flight.log.recorder import Recorder
 
 ROOT = Path(__file__).resolve().parents[2]
-HOVER = Path("data/acsl_flight_logs/2024_07_23/flight_run_13_58_09")
+HOVER = Path("acsl_flight_logs/2024_07_23/flight_run_13_58_09")
 
 
 def qrbp(*args: str | Path) -> subprocess.CompletedProcess[str]:
@@ -37,8 +37,8 @@ def small_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def test_info_json_contract(shared_dir: Path) -> None:
-    proc = qrbp("info", shared_dir / HOVER, "--json")
+def test_info_json_contract(data_dir: Path) -> None:
+    proc = qrbp("info", data_dir / HOVER, "--json")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 1
@@ -60,11 +60,11 @@ def test_info_mcap_text_and_json(small_mcap: Path) -> None:
 
 
 @pytest.mark.slow
-def test_plot_presets(shared_dir: Path, small_mcap: Path, tmp_path: Path) -> None:
+def test_plot_presets(data_dir: Path, small_mcap: Path, tmp_path: Path) -> None:
     cases = [
-        (shared_dir / HOVER, "flight", "hover.png"),
-        (shared_dir / "data/ulog/sample_px4_events.ulg", "flight", "review.html"),
-        (shared_dir / "data/ulog/sample_log_small.ulg", "attitude", "att.png"),
+        (data_dir / HOVER, "flight", "hover.png"),
+        (data_dir / "ulog/sample_px4_events.ulg", "flight", "review.html"),
+        (data_dir / "ulog/sample_log_small.ulg", "attitude", "att.png"),
         (small_mcap, "bench", "bench.png"),
     ]
     for src, preset, name in cases:
@@ -92,9 +92,9 @@ def test_export_csv_and_parquet(small_mcap: Path, tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_compare_json_and_overlay(shared_dir: Path, tmp_path: Path) -> None:
-    a = shared_dir / HOVER
-    b = shared_dir / "data/acsl_flight_logs/2024_07_25/flight_run_21_08_05"
+def test_compare_json_and_overlay(data_dir: Path, tmp_path: Path) -> None:
+    a = data_dir / HOVER
+    b = data_dir / "acsl_flight_logs/2024_07_25/flight_run_21_08_05"
     proc = qrbp("compare", a, b, "--json", "--out", tmp_path / "overlay.png")
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
@@ -104,7 +104,7 @@ def test_compare_json_and_overlay(shared_dir: Path, tmp_path: Path) -> None:
     assert (tmp_path / "overlay.png").stat().st_size > 10_000
 
 
-def _bad_files(tmp: Path, shared: Path, good_mcap: Path) -> dict[str, Path]:
+def _bad_files(tmp: Path, data_root: Path, good_mcap: Path) -> dict[str, Path]:
     files = {}
     files["empty"] = tmp / "empty.mcap"
     files["empty"].write_bytes(b"")
@@ -120,19 +120,19 @@ def _bad_files(tmp: Path, shared: Path, good_mcap: Path) -> dict[str, Path]:
     files["mcap_corrupted"].write_bytes(bytes(data))
     files["ulog_truncated"] = tmp / "cut.ulg"
     files["ulog_truncated"].write_bytes(
-        (shared / "data/ulog/sample_px4_events.ulg").read_bytes()[:300]
+        (data_root / "ulog/sample_px4_events.ulg").read_bytes()[:300]
     )
     files["lab_header_only"] = tmp / "controller_log.log"
     files["lab_header_only"].write_bytes(
-        (shared / HOVER / "mocap_log.log").read_bytes().splitlines()[0] + b"\n"
+        (data_root / HOVER / "mocap_log.log").read_bytes().splitlines()[0] + b"\n"
     )
     files["missing"] = tmp / "does_not_exist.mcap"
     return files
 
 
 @pytest.mark.slow
-def test_bad_files_give_one_line_error(shared_dir: Path, small_mcap: Path, tmp_path: Path) -> None:
-    for kind, path in _bad_files(tmp_path, shared_dir, small_mcap).items():
+def test_bad_files_give_one_line_error(data_dir: Path, small_mcap: Path, tmp_path: Path) -> None:
+    for kind, path in _bad_files(tmp_path, data_dir, small_mcap).items():
         proc = qrbp("info", path, "--json")
         err = proc.stderr.strip()
         assert proc.returncode == 2, (kind, proc.stdout, err)

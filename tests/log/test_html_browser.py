@@ -13,8 +13,8 @@ from flight.log.plots import plot
 
 @pytest.mark.browser
 @pytest.mark.slow
-def test_ulog_review_html_renders(browser: Any, shared_dir: Path, tmp_path: Path) -> None:
-    log = read_log(shared_dir / "data" / "ulog" / "sample_px4_events.ulg")
+def test_ulog_review_html_renders(browser: Any, data_dir: Path, tmp_path: Path) -> None:
+    log = read_log(data_dir / "ulog" / "sample_px4_events.ulg")
     out = tmp_path / "review.html"
     fig = plot(log, "flight", out)
     page = browser.new_page()

@@ -11,7 +11,7 @@ from flight.errors import LogFormatError
 from flight.log.recorder import Recorder
 from groundstation.services.log_library import LogLibrary, LogLibraryError
 
-HOVER = Path("data/acsl_flight_logs/2024_07_23/flight_run_13_58_09")
+HOVER = Path("acsl_flight_logs/2024_07_23/flight_run_13_58_09")
 
 
 @pytest.fixture()
@@ -43,10 +43,10 @@ def test_open_list_series_zoom(long_mcap: Path) -> None:
     assert set(full.to_json()) >= {"t_s", "values", "method"}
 
 
-def test_overlay_two_logs_from_their_starts(long_mcap: Path, shared_dir: Path) -> None:
+def test_overlay_two_logs_from_their_starts(long_mcap: Path, data_dir: Path) -> None:
     lib = LogLibrary()
     a = lib.open(long_mcap).log_id
-    b = lib.open(shared_dir / HOVER).log_id
+    b = lib.open(data_dir / HOVER).log_id
     sa, sb = lib.overlay(a, b, "norm:position", "z_m", max_points=500)
     assert sa.t_s[0] == pytest.approx(0.0) and sb.t_s[0] == pytest.approx(
         10.0116

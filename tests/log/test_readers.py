@@ -1,4 +1,4 @@
-"""Readers against the shared real logs: PX4 ULog (vs pyulog directly) and the lab's flights."""
+"""Readers against the real logs in tests/data: PX4 ULog (vs pyulog directly) and the lab's flights."""
 
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ ULOGS = [
 
 
 @pytest.mark.parametrize("name", ULOGS)
-def test_ulog_durations_and_topics_match_pyulog(shared_dir: Path, name: str) -> None:
-    path = shared_dir / "data" / "ulog" / name
+def test_ulog_durations_and_topics_match_pyulog(data_dir: Path, name: str) -> None:
+    path = data_dir / "ulog" / name
     ref = ULog(str(path))
     log = read_log(path)
     assert log.format == "ulog"
@@ -46,9 +46,9 @@ def test_ulog_durations_and_topics_match_pyulog(shared_dir: Path, name: str) -> 
     assert log.normalized("mode") is not None
 
 
-def test_ulog_known_durations(shared_dir: Path) -> None:
+def test_ulog_known_durations(data_dir: Path) -> None:
     # the README's figures: 1174 s, 31 s, 10.8 s
-    got = [read_log(shared_dir / "data" / "ulog" / n).duration_s for n in ULOGS]
+    got = [read_log(data_dir / "ulog" / n).duration_s for n in ULOGS]
     assert got == [
         pytest.approx(1174.06, abs=0.01),
         pytest.approx(31.1, abs=0.1),
@@ -56,8 +56,8 @@ def test_ulog_known_durations(shared_dir: Path) -> None:
     ]
 
 
-def test_ulog_vtol_state_and_battery(shared_dir: Path) -> None:
-    log = read_log(shared_dir / "data" / "ulog" / "sample_log_small.ulg")
+def test_ulog_vtol_state_and_battery(data_dir: Path) -> None:
+    log = read_log(data_dir / "ulog" / "sample_log_small.ulg")
     vtol = log.normalized("vtol")
     assert vtol is not None and set(vtol["vtol_state"]) <= {
         "MC",
@@ -83,13 +83,13 @@ def _independent_rms_cm(controller_log: Path) -> np.ndarray:
     return 100 * np.sqrt(np.mean(np.square(err), axis=1))
 
 
-def test_lab_hover_tracking_rms(shared_dir: Path) -> None:
+def test_lab_hover_tracking_rms(data_dir: Path) -> None:
     """2024-07-23 hover: README says about 2.4 / 1.4 / 4.2 cm (x / y / z).
 
     Computed as metrics.tracking_rms_m: controller_log.log 'Position x/y/z [m]' against
     'User Position x/y/z [m]', every control tick of the log (10.01 s to 24.00 s, 1400 rows).
     """
-    folder = shared_dir / "data" / "acsl_flight_logs" / "2024_07_23" / "flight_run_13_58_09"
+    folder = data_dir / "acsl_flight_logs" / "2024_07_23" / "flight_run_13_58_09"
     log = read_log(folder)
     assert log.format == "acsl"
     rms_cm = {k: 100 * v for k, v in tracking_rms_m(log).items()}
@@ -110,26 +110,21 @@ def test_lab_hover_tracking_rms(shared_dir: Path) -> None:
     assert log.metadata["gains"]["KP_translational"][0][0] == pytest.approx(1.2 * 15.4)  # s * M
 
 
-def test_lab_forward_flight_x_rms(shared_dir: Path) -> None:
-    folder = shared_dir / "data" / "acsl_flight_logs" / "2024_07_25" / "flight_run_21_08_05"
+def test_lab_forward_flight_x_rms(data_dir: Path) -> None:
+    folder = data_dir / "acsl_flight_logs" / "2024_07_25" / "flight_run_21_08_05"
     for path in (folder, folder / "PID_OMEGA" / "controller_log.log", folder / "mocap_log.log"):
         log = read_log(path)
         assert set(log.channels) == {"controller", "mocap"}
         assert 100 * tracking_rms_m(log)["x"] == pytest.approx(14.0, abs=1.0)  # README: about 14 cm
 
 
-def test_format_detected_from_content_not_extension(shared_dir: Path, tmp_path: Path) -> None:
+def test_format_detected_from_content_not_extension(data_dir: Path, tmp_path: Path) -> None:
     ulg = tmp_path / "looks_like.mcap"
-    shutil.copy(shared_dir / "data" / "ulog" / "sample_px4_events.ulg", ulg)
+    shutil.copy(data_dir / "ulog" / "sample_px4_events.ulg", ulg)
     assert read_log(ulg).format == "ulog"
     lab = tmp_path / "renamed.ulg"
     shutil.copy(
-        shared_dir
-        / "data"
-        / "acsl_flight_logs"
-        / "2024_07_23"
-        / "flight_run_13_58_09"
-        / "mocap_log.log",
+        data_dir / "acsl_flight_logs" / "2024_07_23" / "flight_run_13_58_09" / "mocap_log.log",
         lab,
     )
     log = read_log(lab)

@@ -19,9 +19,9 @@ def table():
     return build_table(p.aero, p.wings)
 
 
-def test_shipped_table_equals_the_shared_data(shared_dir: Path) -> None:
+def test_shipped_table_equals_the_test_data(data_dir: Path) -> None:
     name = "naca0012_sheldahl_klimas_1981.csv"
-    assert (TABLE_DIR / name).read_bytes() == (shared_dir / "data" / "aero" / name).read_bytes()
+    assert (TABLE_DIR / name).read_bytes() == (data_dir / "aero" / name).read_bytes()
 
 
 def test_cl_odd_cd_even(table) -> None:

@@ -17,8 +17,8 @@ from flight.trajectory.files import load_trajectory, parse_trajectory
 
 
 @pytest.fixture(scope="module")
-def lab_dir(shared_dir: Path) -> Path:
-    return shared_dir / "data" / "acsl_trajectories"
+def lab_dir(data_dir: Path) -> Path:
+    return data_dir / "acsl_trajectories"
 
 
 def _derivative_matches(traj, t_s: float) -> None:

@@ -1,8 +1,10 @@
-"""Moment arms of the rotors about the micro-controller axes x^P, y^P (THESIS_MAP #1, #2).
+"""Moment arms of the rotors about the micro-controller axes x^P, y^P.
 
-Decision (THESIS_MAP #2): the thesis's Alg. 4.2.2 writes l_x and Alg. 4.2.3 l_y with hand-made
-SIGN(i) tables, and the mixer row [-l_x, -l_x, 0, 0] of eq. 4.2 cannot make a pitch moment from
-equal thrusts. Instead of those, the arm of each rotor is derived from its position: a rotor at
+Decisions #1 and #2 of ``docs/thesis-decisions.md``.
+
+Decision (docs/thesis-decisions.md #2): the thesis's Alg. 4.2.2 writes l_x and Alg. 4.2.3 l_y with
+hand-made SIGN(i) tables, and the mixer row [-l_x, -l_x, 0, 0] of eq. 4.2 cannot make a pitch moment
+from equal thrusts. Instead of those, the arm of each rotor is derived from its position: a rotor at
 r = (x, y, z) in frame P (FRD-like: x forward, y right, z down; P is the Pixhawk's FRD body frame,
 see ``flight/model/frames.py``) pushes with F = -T z^P, so its moment is r x F = (-y T, x T, 0):
 

@@ -3,12 +3,12 @@
 The thesis fits inverse maps U(quantity): quadratic U1(T) (eq. 4.3) and cubic U2(M_x), U3(M_y),
 U4(M_z) (eq. 4.4-4.6). The same least-squares fit gives the forward maps quantity(U).
 
-Decision (THESIS_MAP #3): a map is valid only on the range its data cover (``valid_range``) and
-where it is monotonic (``monotonic_range``: the largest interval inside the valid range, around
-the median of the data, on which the derivative keeps one sign). Users of a map evaluate it on the
-intersection of both and clamp the input to its edges outside (``PolyMap.evaluate_clamped``);
-never extrapolate. Eq. 4.4 evaluated this way stops at its peak near M = 1 N m, and eq. 4.6 is
-only used where the U4 sweep reached.
+Decision (docs/thesis-decisions.md #3): a map is valid only on the range its data cover
+(``valid_range``) and where it is monotonic (``monotonic_range``: the largest interval inside the
+valid range, around the median of the data, on which the derivative keeps one sign). Users of a map
+evaluate it on the intersection of both and clamp the input to its edges outside
+(``PolyMap.evaluate_clamped``); never extrapolate. Eq. 4.4 evaluated this way stops at its peak near
+M = 1 N m, and eq. 4.6 is only used where the U4 sweep reached.
 """
 
 from __future__ import annotations
@@ -172,7 +172,8 @@ THESIS_MAPS: dict[str, PolyMap] = {
     "U2": from_coefficients((-0.00515, 0.737, 0.00581, -0.237), (-1.5, 1.5), "moment_x_nm", "u2"),
     # eq. 4.5: U3(M_y^P), M in [-1.5, 1.5] N m
     "U3": from_coefficients((-0.0284, 0.588, 0.0173, -0.119), (-1.5, 1.5), "moment_y_nm", "u3"),
-    # eq. 4.6: U4(M_z^P), M in [-0.6, 0.6] N m; printed "6.7110^{-3}" is 6.71e-3 (THESIS_MAP #4)
+    # eq. 4.6: U4(M_z^P), M in [-0.6, 0.6] N m; printed "6.7110^{-3}" is 6.71e-3
+    # (docs/thesis-decisions.md #4)
     "U4": from_coefficients((6.71e-3, 1.56, -0.0624, -0.435), (-0.6, 0.6), "moment_z_nm", "u4"),
 }
 """The thesis's maps, eq. 4.3-4.6 (the numbers the simulated stand must reproduce)."""
@@ -181,13 +182,13 @@ THESIS_MAPS: dict[str, PolyMap] = {
 def anchored_at_origin(m: PolyMap) -> PolyMap:
     """The map shifted along its input so that it passes through (0, 0).
 
-    Decision (THESIS_MAP #1, constants of eq. 4.4-4.6): Alg. 4.2.2-4.2.4 measure the *net* moment
-    against the same U1 with the moment input at zero, so every run of them gives M(U = 0) = 0 and
-    an inverse map through the origin. The printed constants (-0.00515, -0.0284, 6.71e-3) are biases
-    of the thesis's hand readings; the flight model (MODEL) therefore makes zero input give zero
-    moment, with its moment maps = the thesis's shifted along M to pass through the origin. This
-    is that shift: ``p_new(x) = p(x + x0)`` with ``p(x0) = 0``; comparisons with the thesis use it
-    for U2..U4 (and report the unshifted difference too).
+    Decision (docs/thesis-decisions.md #1, constants of eq. 4.4-4.6): Alg. 4.2.2-4.2.4 measure the
+    *net* moment against the same U1 with the moment input at zero, so every run of them gives
+    M(U = 0) = 0 and an inverse map through the origin. The printed constants (-0.00515, -0.0284,
+    6.71e-3) are biases of the thesis's hand readings; the flight model (``flight/model/mixer.py``)
+    therefore makes zero input give zero moment, with its moment maps = the thesis's shifted along M
+    to pass through the origin. This is that shift: ``p_new(x) = p(x + x0)`` with ``p(x0) = 0``;
+    comparisons with the thesis use it for U2..U4 (and report the unshifted difference too).
     """
     poly = np.polynomial.Polynomial(m.coefficients)
     roots = [r.real for r in (poly.roots()) if abs(r.imag) < 1e-9]

@@ -7,9 +7,9 @@
 - Alg. 4.2.4: per rotor, the net reaction torque dQ_i = Q_i(U1, U4) - Q_i(U1, 0) about body z, read
   signed by the torque cells; M_z = sum_i dQ_i; averaged over U1.
 
-Decision (THESIS_MAP #1): the net change is T(U1, U) - T(U1, 0) as in the algorithm box (the
-prose's T(U1, 0) - T(U1, U) flips the sign). With the arms from the geometry, positive U2 then
-gives positive M_x^P (a test checks it on the simulated stand), which is what the controllers
+Decision (docs/thesis-decisions.md #1): the net change is T(U1, U) - T(U1, 0) as in the algorithm
+box (the prose's T(U1, 0) - T(U1, U) flips the sign). With the arms from the geometry, positive U2
+then gives positive M_x^P (a test checks it on the simulated stand), which is what the controllers
 assume (eq. 4.4 has slope +0.737).
 
 The up and down sweeps are kept apart until the fit so the hysteresis of the stand

@@ -9,11 +9,11 @@ Lavretsky & Wise (ch. 11) that the thesis does not use, each off by default:
 - dead-zone (continuous modulation of the rate by the tracking-error norm),
 - e-modification (leakage ``-sigma ||e^T P B|| Gamma K``).
 
-Decision (THESIS_MAP #7, and eq. 3.54): eq. 3.54 prints ``+Gamma pi e^T P B`` with ``u = -K_x x +
-K^T pi``; with the thesis's own ``e = x - x_ref`` that sign makes the Lyapunov function grow
-(``tests/control/test_lyapunov_monotonic.py`` shows it). All laws here use the sign that makes
-``V = e^T P e + tr(dK^T Gamma^-1 dK Lambda)`` non-increasing. Eq. 3.87's ``Gamma^-1`` is read as
-``Gamma`` like every other law (Appendix A lists rates, not inverse rates).
+Decision (docs/thesis-decisions.md #7, and eq. 3.54): eq. 3.54 prints ``+Gamma pi e^T P B`` with
+``u = -K_x x + K^T pi``; with the thesis's own ``e = x - x_ref`` that sign makes the Lyapunov
+function grow (``tests/control/test_lyapunov_monotonic.py`` shows it). All laws here use the sign
+that makes ``V = e^T P e + tr(dK^T Gamma^-1 dK Lambda)`` non-increasing. Eq. 3.87's ``Gamma^-1`` is
+read as ``Gamma`` like every other law (Appendix A lists rates, not inverse rates).
 """
 
 from __future__ import annotations

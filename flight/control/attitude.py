@@ -1,14 +1,14 @@
 """Attitude quantities the controllers need, on top of MODEL's :mod:`flight.model.frames`.
 
-Decision (THESIS_MAP #5 / #7, the angles of Sec. 3.5): the thesis's Euler angles of J (eq. 3.62)
-are singular in hover (pitch +90 deg), where phi and psi cannot be told apart, yet the lateral
-controller uses both in quadcopter mode with ``B_kin,2 = I`` (eq. 3.75), i.e. as small rotations
-about the body axes x^J and z^J. qrbp therefore
+Decision (docs/thesis-decisions.md #5 / #7, the angles of Sec. 3.5): the thesis's Euler angles of J
+(eq. 3.62) are singular in hover (pitch +90 deg), where phi and psi cannot be told apart, yet the
+lateral controller uses both in quadcopter mode with ``B_kin,2 = I`` (eq. 3.75), i.e. as small
+rotations about the body axes x^J and z^J. qrbp therefore
 
 - builds the commanded attitude R_cmd from the commanded thrust direction and phi_cmd, in the
   parametrization that is regular in the active mode: quadcopter mode with the Pixhawk-frame
-  Euler angles (yaw = heading - phi_cmd, pitch = theta_cmd - pi/2, roll = psi_cmd), biplane mode with
-  the Euler angles of J (eq. 3.62: phi_cmd, theta_cmd, heading + psi_cmd). With zero lateral
+  Euler angles (yaw = heading - phi_cmd, pitch = theta_cmd - pi/2, roll = psi_cmd), biplane mode
+  with the Euler angles of J (eq. 3.62: phi_cmd, theta_cmd, heading + psi_cmd). With zero lateral
   commands both give the same R_cmd, so a mode switch does not step the command;
 - measures the attitude error as the rotation vector of ``R_cmd^T R`` in J axes: its x, y, z
   components are phi - phi_cmd, theta - theta_cmd, psi - psi_cmd (exactly so for one-axis

@@ -18,7 +18,7 @@ dynamics. The state of the MRAC here is the *tracking error* x_p - x_p,cmd (posi
 velocities of the trajectory, theta_cmd), the trajectory's acceleration times the estimated mass
 is fed forward, and the reference model runs on the error (``y_cmd = 0``). The structure of eq.
 3.50-3.55 (LQR baseline, integral augmentation, adaptive law with P_y) is unchanged; the nominal
-weight m g enters through the feedforward (the laboratory's coded weight, facts.md), so the
+weight m g enters through the feedforward (the laboratory's coded weight, docs/facts.md), so the
 integral and adaptive terms only absorb the model error (about 14 % on the real vehicle).
 
 The one-tick delay of theta_cmd (the inner loop tracks the command computed at the previous
@@ -517,7 +517,7 @@ def step(
     m_ad = k_dyn.T @ omega_dyn if adapt else np.zeros(2)
     moments_xz = m_pd + m_ad  # eq. 3.86
     if adapt:
-        rate_kd = adaptive_rate(  # eq. 3.87 (Gamma, not Gamma^-1: decision #7)
+        rate_kd = adaptive_rate(  # eq. 3.87 (Gamma, not Gamma^-1: docs/thesis-decisions.md #7)
             k_dyn,
             params.dyn_gamma,
             omega_dyn,

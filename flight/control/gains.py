@@ -88,7 +88,7 @@ class LateralGains:
 
 @dataclass(frozen=True)
 class ModeSwitchGains:
-    """Quad/biplane switch with hysteresis and dwell (decision #7; the laboratory has neither)."""
+    """Quad/biplane switch with hysteresis and dwell (docs/thesis-decisions.md, mode switch)."""
 
     to_biplane_below_rad: float
     to_quad_above_rad: float

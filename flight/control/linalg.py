@@ -4,8 +4,8 @@ The solvers are python-control's (``control.lyap``, ``control.care``), wrapped s
 solution carries its residual, the smallest eigenvalue of P and the closed-loop spectral abscissa,
 and a solution that fails a check raises :class:`DesignError` instead of flying.
 
-Sign trap (facts.md): ``control.lyap(A, Q)`` solves ``A X + X A^T + Q = 0``; the MRAC matrix P of
-eq. 3.12 (``P A_ref + A_ref^T P = -Q``) is therefore ``control.lyap(A_ref.T, Q)``.
+Sign trap (docs/facts.md): ``control.lyap(A, Q)`` solves ``A X + X A^T + Q = 0``; the MRAC matrix P
+of eq. 3.12 (``P A_ref + A_ref^T P = -Q``) is therefore ``control.lyap(A_ref.T, Q)``.
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ def lyapunov_p(a_ref: Mat, q: Mat, name: str = "lyapunov") -> LyapunovSolution:
     if not abscissa < 0:
         raise DesignError(f"{name}: A_ref is not Hurwitz (max real eigenvalue {abscissa:.3g})")
     _symmetric_pd_check(qq, f"{name} Q")
-    # control.lyap(A, Q) solves A X + X A^T + Q = 0: pass A_ref^T (facts.md sign trap).
+    # control.lyap(A, Q) solves A X + X A^T + Q = 0: pass A_ref^T (docs/facts.md sign trap).
     p = np.asarray(control.lyap(a.T, qq), dtype=float)
     p = 0.5 * (p + p.T)
     residual = float(np.linalg.norm(a.T @ p + p @ a + qq) / np.linalg.norm(qq))

@@ -4,7 +4,7 @@ The output-tracking MRAC itself is :mod:`flight.control.output_mrac`; this modul
 model of eq. 3.42-3.49 used for the design, the regressor (Appendix B), the aerodynamic
 compensation of eq. 3.43-3.44 and 3.48, the pitch command (eq. 3.46), the thrust magnitude
 (eq. 3.56) and the upper/lower thrust split (eq. 3.57-3.58), each with the decision taken where
-the text is inconsistent (THESIS_MAP #5, #6).
+the text is inconsistent (docs/thesis-decisions.md #5, #6).
 
 Conventions: forward x_A and down z_A in the heading frame (the thesis's inertial frame I is NED);
 ``F_X`` forward, ``F_Z`` the *upward* force demand (eq. 3.34: ``z'' = (-F_Z + m g ...) / m``).

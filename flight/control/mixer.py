@@ -6,11 +6,11 @@ pitch moment realized by the upper/lower split (eq. 3.41, 3.57-3.58). Two mixers
 - eq. 3.89-3.90 gives the four rotor thrusts ``[T_ul, T_ur, T_lr, T_ll]`` (thesis order; in
   qrbp's rotor numbering of ``flight/model/frames.py`` these are rotors 2, 4, 1, 3);
 - eq. 4.1-4.2 gives the wrench the Pixhawk is asked for, ``[T, M_x^P, M_y^P, M_z^P]`` in frame P,
-  with the rows fixed by decision #2 (``flight.model.frames.mixer_j_to_p``, MODEL's module: the
+  with the rows fixed by docs/thesis-decisions.md #2 (``flight.model.frames.mixer_j_to_p``: the
   J <-> P relation lives there only).
 
 ``c_T`` of eq. 3.90 is the rotor's reaction-torque-to-thrust ratio in metres (about 0.0125 m for
-a 7 in prop), not the thrust coefficient (a laboratory defect, facts.md).
+a 7 in prop), not the thrust coefficient (a laboratory defect, docs/facts.md).
 """
 
 from __future__ import annotations

@@ -2,10 +2,10 @@
 
 The thesis switches by pitch angle; the laboratory's code switches at a single threshold with no
 hysteresis and no dwell, which chatters when the pitch sits at the threshold and breaks the dwell
--time assumption of Sec. 3.4 (eq. 3.25ff). Decision (#7): the vehicle enters biplane mode
-(sigma = 1) when pitch < ``to_biplane_below_rad`` and returns to quadcopter mode (sigma = 2) when
-pitch > ``to_quad_above_rad`` (> the first); after any switch the mode is held for at least
-``dwell_s``.
+-time assumption of Sec. 3.4 (eq. 3.25ff). Decision (docs/thesis-decisions.md): the vehicle
+enters biplane mode (sigma = 1) when pitch < ``to_biplane_below_rad`` and returns to quadcopter
+mode (sigma = 2) when pitch > ``to_quad_above_rad`` (> the first); after any switch the mode is
+held for at least ``dwell_s``.
 """
 
 from __future__ import annotations

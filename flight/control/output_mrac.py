@@ -8,8 +8,8 @@ closed loop ``A~_ref = A~ - B~ K_x`` (eq. 3.51); the control is (eq. 3.52-3.53)
 ``u = -K_x x + K~^T pi`` with ``pi = [-(K_x x); -Phi(x_p)]`` and the adaptive law (eq. 3.54,
 sign per :mod:`flight.control.adaptive`) ``K~' = -Gamma~ pi e~^T P_y B~``, P_y from eq. 3.55.
 
-Decision (THESIS_MAP #6): eq. 3.52 sizes K~ as (n+m+N) x m and Gamma_LQR as (n+m) x (n+m), but
-pi = [-(K_x x); -Phi] has m + N entries, and Appendix A lists exactly m = 3 LQR rates
+Decision (docs/thesis-decisions.md #6): eq. 3.52 sizes K~ as (n+m+N) x m and Gamma_LQR as (n+m) x
+(n+m), but pi = [-(K_x x); -Phi] has m + N entries, and Appendix A lists exactly m = 3 LQR rates
 (Gamma_theta, Gamma_x, Gamma_z) and N = 7 regressor rates: K~ is (m+N) x m and Gamma~ =
 blockdiag(Gamma_LQR (m x m), Gamma_Theta (N x N)). D_p = 0 (the outputs are positions and the
 pitch angle, which the inputs do not reach directly).

@@ -1,7 +1,7 @@
 """Closed-loop studies of the controllers on MODEL's simulator: default uncertainty, the gain set
 of each profile, Monte Carlo over uncertain vehicles.
 
-The real vehicle differed from its model (facts.md: the commanded hover thrust showed a 14 %
+The real vehicle differed from its model (docs/facts.md: the commanded hover thrust showed a 14 %
 mass error), so by default ``qrbp simulate`` flies a vehicle that differs from the controller's
 model: :data:`DEFAULT_UNCERTAINTY` (mass +15 %, inertia +30 %, wing forces -20 %; the simulator
 adds sensor noise and a 5 ms estimator delay). :func:`monte_carlo` samples vehicles in the box

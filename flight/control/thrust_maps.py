@@ -4,10 +4,10 @@ Reads the calibration JSON of ``calib_data/README.md`` (schema version 1; the de
 ``calib_data/default.json`` holds the thesis's eq. 4.3-4.6). Each map is a polynomial
 ``U = sum c_k x^k`` in ascending powers of its input.
 
-Decision (THESIS_MAP #3): a map is evaluated only on its *domain* = ``valid_range`` intersected
-with ``monotonic_range``; the loader refuses a map that is not strictly monotonic on that domain
-(an inverse map that folds back would command the wrong sign of change). Outside the domain the
-input is clamped to the nearest edge and the map is reported as out of range
+Decision (docs/thesis-decisions.md #3): a map is evaluated only on its *domain* = ``valid_range``
+intersected with ``monotonic_range``; the loader refuses a map that is not strictly monotonic on
+that domain (an inverse map that folds back would command the wrong sign of change). Outside the
+domain the input is clamped to the nearest edge and the map is reported as out of range
 (:attr:`MapValue.clamped`, and ``ControllerOutput.saturated`` in the controllers); with
 ``strict=True`` a :class:`~flight.errors.CalibrationError` is raised instead. Nothing is ever
 extrapolated. For eq. 4.4 the domain ends where the cubic peaks near 1 N m (U2 = 0.5, the edge of

@@ -11,7 +11,7 @@ Telemetry samples come from ODOMETRY (MAVSDK ``subscribe_odometry``), HEARTBEAT 
 is entered with MAV_CMD_DO_SET_MODE: MAVSDK's offboard plugin would send the first setpoint, then
 only re-send the last one at 20 Hz (measured here: nothing for 0.3 s, then 20 Hz), capping a 100 Hz
 controller at 20 Hz and hiding a hung one from PX4's offboard-loss failsafe. MAVSDK has no MAVLink
-2 signing (``../shared/reference/facts.md``).
+2 signing (``docs/facts.md``).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """PX4 conventions on the wire: mode encoding, bytewise integer parameters, ids.
 
 Pure helpers shared by the simulated vehicle and both client backends, so the two sides cannot
-disagree about an encoding. Sources: ``../shared/reference/facts.md`` (MAVLink, PX4 and MAVSDK) and
+disagree about an encoding. Sources: ``docs/facts.md`` (MAVLink, PX4 and MAVSDK) and
 PX4's ``px4_custom_mode.h``.
 """
 

@@ -1,6 +1,6 @@
 """Read the laboratory's flight logs (ACSL flight stack, 2024) into a LogTable.
 
-Layout of one flight (``../shared/data/acsl_flight_logs/README.md``)::
+Layout of one flight (``tests/data/acsl_flight_logs/README.md``)::
 
     flight_run_HH_MM_SS/
         mocap_log.log                  motion capture pose and velocity

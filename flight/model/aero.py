@@ -1,7 +1,7 @@
 """Wing section coefficients through 360 degrees with finite-aspect-ratio corrections.
 
 Source: NACA 0012 through 180 deg (Sheldahl and Klimas 1981, SAND80-2114; the CSV ships next to
-this module, copied from ``shared/data/aero``). The table is mirrored to [-180, 180] deg with cl odd
+this module, a copy of ``tests/data/aero``). The table is mirrored to [-180, 180] deg with cl odd
 and cd even, then corrected for a finite wing (aspect ratio ~2.7) and the biplane:
 
 - attached flow (near 0 and near +-180 deg, the trailing edge first): the section curve is

@@ -14,7 +14,7 @@ Frames
   ``x^P = z^J`` (horizontal in hover, towards the lower wing), ``y^P = y^J``, ``z^P = -x^J`` (down in
   hover). Its Euler angles are regular in hover (all about 0) and are the "quadcopter mode" angles.
 
-Rotor numbering (THESIS_MAP decision #2)
+Rotor numbering (docs/thesis-decisions.md #2)
 ----------------------------------------
 The SIGN() functions of Alg. 4.2.2-4.2.4 fix the numbering: +M_x^P for rotors 2, 3 (left in P:
 y < 0), +M_y^P for rotors 1, 3 (front in P: x^P > 0, i.e. the lower wing), +M_z^P (reaction torque)

@@ -7,9 +7,9 @@ Chain (what PX4 does for this Quad-X-in-frame-P airframe, see :mod:`flight.model
 2. U2, U3, U4 -> moments M_x^P, M_y^P, M_z^P through the moment channels (``PixhawkParams``: the
    thesis's maps eq. 4.4-4.6 inverted on their monotonic branch, M(U) = U_map^-1(U) - M0 with
    M0 = U_map^-1(0), so that U = 0 gives no moment as the sweeps define it; inputs beyond the
-   branch give the branch-edge moment: decision #3). Eq. 4.5's constant (-0.0284) thus shows as a
-   0.048 N m offset of M_y^P between the map and the model: a calibration error the controllers'
-   integral / adaptive terms absorb (as on the real vehicle).
+   branch give the branch-edge moment: docs/thesis-decisions.md #3). Eq. 4.5's constant (-0.0284)
+   thus shows as a 0.048 N m offset of M_y^P between the map and the model: a calibration error the
+   controllers' integral / adaptive terms absorb (as on the real vehicle).
 3. Allocation by the inverse of the effectiveness matrix of the real geometry (eq. 3.89-3.90 in
    frame P): rotor thrusts from [T, M_x^P, M_y^P, M_z^P]; arms are the rotor positions (|y| for
    M_x^P, gap/2 for M_y^P) and the torque-to-thrust ratio (metres) for M_z^P.

@@ -12,7 +12,7 @@ Usage (the CLI ``qrbp fly`` and the ground station drive it the same way)::
 (end of trajectory, ``land``, ``stop``, watchdog abort, lost link, exception, Ctrl-C) passes the
 same ``finally``: outputs are blocked to zero and sent as zero, then the vehicle is disarmed. A
 guard thread does the same if the loop itself hangs (a controller stuck in ``update``), because
-MAVSDK-style setpoint re-sending would hide a hung loop from PX4 (facts.md).
+MAVSDK-style setpoint re-sending would hide a hung loop from PX4 (docs/facts.md).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The runner's own watchdog: a pure decision per tick (OK / HOLD / ABORT, with a reason).
 
-Why the runner needs its own (facts.md, MAVLink/PX4/MAVSDK): MAVSDK re-sends the last offboard
+Why the runner needs its own (docs/facts.md, MAVLink/PX4/MAVSDK): MAVSDK re-sends the last offboard
 setpoint by itself at 20 Hz, so a hung or late controller never trips PX4's offboard-loss failsafe
 (COM_OF_LOSS_T). The vehicle cannot tell a fresh command from a stale one; only the controller side
 can. This module decides, from what the loop observed on one tick, whether the controller may act:

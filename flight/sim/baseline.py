@@ -9,7 +9,7 @@ Quadcopter-mode cascaded controller in the Pixhawk frame P (nose up, P level in 
 - attitude: geometric tracking on SO(3) of frame P (Lee et al. 2010): the desired z^P is -F/|F|,
   x^P towards the yaw set point; M^P = -I_P (K_R e_R + K_w e_w);
 - inputs: U1 from eq. 4.3, U2..U4 from eq. 4.4-4.6 (the vehicle file's maps, each evaluated only on
-  its monotonic branch and clamped there: decision #3), saturation reported.
+  its monotonic branch and clamped there: docs/thesis-decisions.md #3), saturation reported.
 
 Gains are hand-set for the default vehicle (position loop about 2 rad/s, attitude 12 rad/s, yaw
 5 rad/s).

@@ -30,7 +30,7 @@ QGroundControl plan (``.plan``)
     1 m/s) until a DO_CHANGE_SPEED item changes it. Yaw is held at 0 (the start heading): the
     tail-sitter's controllers command yaw themselves. Complex items (surveys) are refused.
 Laboratory JSON (``.json``)
-    The format of ``../shared/data/acsl_trajectories/README.md``: ``waypoints`` (3 x N, NED),
+    The format of ``tests/data/acsl_trajectories/README.md``: ``waypoints`` (3 x N, NED),
     ``waypoint_times`` (N, from 0, increasing), ``piecewise_polynomial_coefficients`` (3 (N - 1) rows
     of 8, segment-major x, y, z; highest power first in local time). Each row must reach its
     waypoints at both ends of its segment (within 1 mm), which catches a transposed or reordered file.

@@ -1,7 +1,7 @@
 """Telemetry history for the live plots: commanded against measured, bounded in memory and points.
 
 The vehicle may stream thousands of samples per second; the plots need 10-20 updates per second of
-a few hundred points (each update resends the whole arrays to every browser, facts.md). So:
+a few hundred points (each update resends the whole arrays to every browser, docs/facts.md). So:
 
 - :meth:`TelemetryHistory.append` thins at the source (one sample per ``min_interval_s``), cheap
   enough to call from the link's receive thread for every message;

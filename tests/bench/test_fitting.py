@@ -92,7 +92,7 @@ def test_noise_gives_band_and_rms() -> None:
 
 def test_monotonic_range_of_eq_4_4_stops_at_its_peak() -> None:
     lo, hi = THESIS_MAPS["U2"].monotonic_range
-    # THESIS_MAP #3: eq. 4.4 peaks near M = 1 N m
+    # docs/thesis-decisions.md #3: eq. 4.4 peaks near M = 1 N m
     assert 0.95 < hi < 1.05 and -1.05 < lo < -0.95
     u, clamped = THESIS_MAPS["U2"].evaluate_clamped([0.0, 1.4])
     assert clamped.tolist() == [False, True] and u[1] == pytest.approx(THESIS_MAPS["U2"](hi))

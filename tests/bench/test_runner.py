@@ -109,7 +109,8 @@ def test_small_characterization_completes_and_restores(session, tmp_path) -> Non
     thrust = [np.mean([c.mean for c in r.cells]) for r in res.results[:4]]
     assert np.all(np.diff(thrust) > 0)
     fit = fit_of(res.results)
-    # positive U2 gives positive M_x^P (THESIS_MAP #1), positive U3 positive M_y^P, U4 M_z^P
+    # positive U2 gives positive M_x^P, positive U3 positive M_y^P, U4 M_z^P
+    # (docs/thesis-decisions.md #1)
     for name in ("U2", "U3", "U4"):
         d = fit.data[name]
         assert np.all(np.sign(d.quantity[d.u > 0]) == 1), name

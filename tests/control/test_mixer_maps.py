@@ -80,7 +80,7 @@ def test_pixhawk_wrench_signs() -> None:
 def test_default_calibration_is_eq_4_3_to_4_6() -> None:
     cal = load_calibration()
     assert cal.maps["U1"].raw(20.0) == pytest.approx(0.0982 + 0.0195 * 20 - 0.000111 * 400)
-    assert cal.maps["U4"].coefficients[0] == pytest.approx(6.71e-3)  # THESIS_MAP #4
+    assert cal.maps["U4"].coefficients[0] == pytest.approx(6.71e-3)  # docs/thesis-decisions.md #4
     # decision #3: eq. 4.4 is only used up to its peak / the sweep's U2 = 0.5
     lo, hi = cal.maps["U2"].domain
     assert hi < 1.03 and cal.maps["U2"].raw(hi) <= 0.5 + 1e-6

@@ -5,11 +5,11 @@ voltage, no CAN, no time integration; ``test_stand_sweeps_on_the_simulator`` rep
 clamped simulator with its battery), fits the thesis's polynomial forms and compares the fits with
 the printed maps over the swept ranges.
 
-Decisions (THESIS_MAP #1-#4): net thrust = T(U1, U) - T(U1, 0) so that +U gives +M (#1); moment
-arms from the rotor positions (|y| for M_x^P, gap/2 for M_y^P) and signed reaction torques about
-z^P for M_z^P (#2); the fits are compared only over the moment range the sweep covers (#3); eq.
-4.6's constant is 6.71e-3 (#4). Points where the stand reads no information (thrust 0 in the ESC's
-dead band, or full power) are left out of the U1 fit.
+Decisions (docs/thesis-decisions.md #1-#4): net thrust = T(U1, U) - T(U1, 0) so that +U gives +M
+(#1); moment arms from the rotor positions (|y| for M_x^P, gap/2 for M_y^P) and signed reaction
+torques about z^P for M_z^P (#2); the fits are compared only over the moment range the sweep covers
+(#3); eq. 4.6's constant is 6.71e-3 (#4). Points where the stand reads no information (thrust 0 in
+the ESC's dead band, or full power) are left out of the U1 fit.
 
 Eq. 4.5's constant (-0.0284) cannot come from any sweep: by the algorithm's definition U3 = 0 has
 zero net moment, so a fit through such data passes near (0, 0). The model reproduces eq. 4.5 up to

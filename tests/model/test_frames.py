@@ -1,4 +1,4 @@
-"""Frames J / P / NED and THESIS_MAP decision #2 (rotor numbering, eq. 4.2 rows)."""
+"""Frames J / P / NED and docs/thesis-decisions.md #2 (rotor numbering, eq. 4.2 rows)."""
 
 from __future__ import annotations
 

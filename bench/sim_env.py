@@ -1,4 +1,4 @@
-"""The simulated stand session: MODEL's flight model on the thrust stand behind LINK's PX4-like
+"""The simulated stand session: the flight model on the thrust stand behind the simulated PX4-like
 MAVLink endpoint, and the simulated load cells on a CAN bus, wired as the hardware is.
 
 - Real time: the vehicle runs in real time (``speed``), the cells publish from a thread at the
@@ -96,7 +96,7 @@ class SimSession:
 
 
 def stand_params(rig: Rig) -> Any:
-    """MODEL's vehicle parameters, powered as the rig says (bench supply or vehicle battery)."""
+    """The flight model's vehicle parameters, powered as the rig says (bench supply or vehicle battery)."""
     from flight.model.params import load_vehicle
 
     params = load_vehicle()

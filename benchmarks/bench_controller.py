@@ -1,8 +1,8 @@
 """Controller tick time: both controllers (mrac, baseline = adaptation off), mixer, thrust maps.
 
-Replays the state estimates of a simulated hover flight (MODEL's simulator, default model
+Replays the state estimates of a simulated hover flight (the flight simulator, default model
 uncertainty) through each controller and times every ``update`` call; prints p50 / p99 / max in
-microseconds. The target of issue 3 is p99 <= 500 us on this machine. Run:
+microseconds. The target is p99 <= 500 us on the development machine. Run:
 
     python benchmarks/bench_controller.py [--ticks 3000] [--json]
 

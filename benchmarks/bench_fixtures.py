@@ -2,7 +2,7 @@
 
 For each protocol: simulated seconds, wall seconds, real-time factor (sim / wall), and where the
 time goes per controller tick (controller ``update`` vs simulator ``step`` + ``estimate``). Runs
-MODEL's simulator on the protocol's stand with CONTROL's controller (pendulum gain set), exactly
+the flight simulator on the protocol's stand with the MRAC controller (pendulum gain set), exactly
 as the CLI does.
 
 Run: ``python benchmarks/bench_fixtures.py [--protocols pendulum-balance pendulum-sine chirp-roll]

@@ -11,7 +11,7 @@ the browser's frame rate, the round trip click -> server -> page ("Take control"
 says "You hold control."), and click -> the force-disarm COMMAND_LONG arriving at the vehicle's
 socket (EMERGENCY STOP clicks).
 
-Phase 2, live flight: the embedded simulated vehicle (LINK's ``sim:``) flies the short hover
+Phase 2, live flight: the embedded simulated vehicle (``sim:``) flies the short hover
 profile armed from the page; the websocket frames the browser receives are counted (all of them:
 plots, 3D pose, text) and divided by the flight's wall time. While it flies, presses of a
 harmless button ("Preview in 3D") are timed to their server callback; after landing, EMERGENCY
@@ -23,7 +23,7 @@ Clicks are mouse presses at the button's centre (see :func:`press`); the figure 
 waits for two stable animation frames.
 
 Run: ``python benchmarks/bench_gcs.py [--flood-hz 2000] [--clicks 10] [--json]``.
-Targets (issue 7): <= 0.5 MiB/s to one browser; click -> link < 100 ms.
+Targets: <= 0.5 MiB/s to one browser; click -> link < 100 ms.
 """
 
 from __future__ import annotations

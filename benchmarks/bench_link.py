@@ -17,7 +17,7 @@ Figures (all over real UDP on 127.0.0.1, the real flight model ``flight.sim.Simu
   motor outputs reflect it (ACTUATOR_OUTPUT_STATUS at 250 Hz, every physics step), real time and
   lockstep; p50 / p99 / max in milliseconds.
 
-The runner's tick lateness is the RUNNER engineer's part (``benchmarks/bench_runner.py``).
+The runner's tick lateness is measured by ``benchmarks/bench_runner.py``.
 """
 
 from __future__ import annotations

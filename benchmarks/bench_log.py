@@ -1,4 +1,4 @@
-"""Log benchmarks (issue 8): prints figures, asserts nothing.
+"""Log benchmarks: prints figures, asserts nothing.
 
 1. Sustained write rate of :class:`flight.log.recorder.Recorder` while generating a one-hour
    100 Hz flight (``/state``, ``/reference``, ``/command``, ``/timing``: 1.44 M JSON messages).

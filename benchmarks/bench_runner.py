@@ -1,6 +1,6 @@
 """Runner tick lateness over loopback MAVLink at 100 Hz and 400 Hz (target: p99 < 1 ms at 100 Hz).
 
-Each case starts LINK's simulated PX4-like vehicle in real time (``qrbp sim`` in its own process, as
+Each case starts the simulated PX4-like vehicle in real time (``qrbp sim`` in its own process, as
 a Pixhawk is its own computer; ``--vehicle inproc`` serves it from this process instead, where its
 physics competes with the loop for the GIL), connects the pymavlink Vehicle over loopback UDP and
 flies the hover profile with the controller ``qrbp fly`` uses, through

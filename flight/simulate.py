@@ -6,7 +6,7 @@ and its U1..U4 go through the Pixhawk mixer into the 1 kHz physics.
 
 Controller selection is in :func:`resolve_controller` (the one place): ``"cascaded"`` is the plain
 cascaded controller of :mod:`flight.sim.baseline`; any other name ("mrac", "baseline" = the thesis's
-LQR baseline of eq. 3.50 without adaptation, ...) goes to CONTROL's
+LQR baseline of eq. 3.50 without adaptation, ...) goes to
 ``flight.control.build_controller(name=...)``. ``controller=None`` means :data:`DEFAULT_CONTROLLER`.
 
 Metrics (positions NED metres relative to the start point):
@@ -52,7 +52,7 @@ Array = NDArray[np.float64]
 SIM_CONTROLLER = "cascaded"
 """Name of the simulator's own plain controller (:mod:`flight.sim.baseline`)."""
 DEFAULT_CONTROLLER = "mrac"
-"""Controller used when none is named: the thesis's MRAC of flight.control (CONTROL)."""
+"""Controller used when none is named: the thesis's MRAC of flight.control."""
 
 DIVERGED_POS_M = 100.0
 DIVERGED_RATE_RAD_S = 60.0
@@ -110,7 +110,7 @@ class SimResult:
         )
 
     def rms_deg(self) -> dict[str, float]:
-        # CONTROL: against a commanded attitude the error is the rotation vector of R_cmd^T R in
+        # Against a commanded attitude the error is the rotation vector of R_cmd^T R in
         # J axes (x: phi, y: theta, z: psi; flight.control.attitude): Euler angles of J are
         # singular at the pendulum's theta = 90 deg and would report phi errors of ~100 deg.
         from flight.control.attitude import commanded_rotation, rotation_error
@@ -132,7 +132,7 @@ class SimResult:
         return sum(1 for a, b in zip(self.modes, self.modes[1:]) if a != b)
 
     def summary(self) -> dict[str, Any]:
-        """The JSON object of ``qrbp simulate --json`` (keys of issue 2)."""
+        """The JSON object of ``qrbp simulate --json`` (the metrics of the module docstring)."""
         tick = self.tick_us if len(self.tick_us) else np.zeros(1)
         final = self.pos_ned_m[-1] if len(self.pos_ned_m) else np.zeros(3)
         out: dict[str, Any] = {
@@ -213,7 +213,7 @@ def run_simulation(
     steps_per_tick = physics_hz / controller_rate_hz
     if abs(steps_per_tick - round(steps_per_tick)) > 1e-9:
         # Simulator.step rounds to whole physics steps: a rate that does not divide the physics
-        # rate would let simulated time drift from the controller's clock (CONTROL measured z RMS
+        # rate would let simulated time drift from the controller's clock (measured: z RMS
         # 2.1 -> 3.4 cm at 400 Hz on 1 kHz physics).
         raise ConfigError(
             f"controller rate {controller_rate_hz:g} Hz must divide the physics rate "
@@ -235,7 +235,7 @@ def run_simulation(
     if isinstance(controller, str) or controller is None:
         options = dict(controller_options or {})
         if (controller or DEFAULT_CONTROLLER) != SIM_CONTROLLER:
-            # CONTROL: each profile is flown with its gain set (forward -> forward, ...)
+            # each profile is flown with its gain set (forward -> forward, ...)
             from flight.control.studies import gain_set_for_profile
 
             options.setdefault("gain_set", gain_set_for_profile(name))
@@ -266,7 +266,7 @@ def _fly(
     progress: Callable[[float, float], None] | None,
 ) -> SimResult:
     dt = 1.0 / rate_hz
-    extent_m = float(getattr(traj, "extent_m", 0.0))  # CONTROL: long profiles (transition)
+    extent_m = float(getattr(traj, "extent_m", 0.0))  # long profiles (transition)
     n_ticks = int(math.floor((traj.duration_s + extra_s) / dt + 1e-9)) + 1
     states: list[Array] = []
     rows: list[tuple[float, ...]] = []

@@ -61,7 +61,7 @@ def quad_x_positions(arm_x_m: float, arm_y_m: float) -> Sequence[tuple[float, fl
 
 
 def arms_from_vehicle(params: object | None = None) -> MomentArms:
-    """Arms of MODEL's vehicle: rotor positions in body FRD (= J) rotated into P.
+    """Arms of the flight model's vehicle: rotor positions in body FRD (= J) rotated into P.
 
     Uses ``flight.model.frames.C_P_FROM_J`` (x^P = z^J, y^P = y^J, z^P = -x^J) and
     ``VehicleParams.rotor_positions_frd_m``; ``params`` defaults to ``load_vehicle()``.

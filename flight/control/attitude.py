@@ -1,4 +1,4 @@
-"""Attitude quantities the controllers need, on top of MODEL's :mod:`flight.model.frames`.
+"""Attitude quantities the controllers need, on top of :mod:`flight.model.frames`.
 
 Decision (docs/thesis-decisions.md #5 / #7, the angles of Sec. 3.5): the thesis's Euler angles of J
 (eq. 3.62) are singular in hover (pitch +90 deg), where phi and psi cannot be told apart, yet the

@@ -47,7 +47,7 @@ class MixerGeometry:
 
     @staticmethod
     def from_vehicle(vehicle: VehicleParams) -> MixerGeometry:
-        """Arms from MODEL's :class:`flight.model.params.VehicleParams` (mean |z|, |y| of rotors)."""
+        """Arms from the vehicle's :class:`flight.model.params.VehicleParams` (mean |z|, |y| of rotors)."""
         pos = np.asarray(vehicle.rotor_positions_frd_m(), dtype=np.float64)
         return MixerGeometry(
             l_m=float(np.mean(np.abs(pos[:, 2]))),

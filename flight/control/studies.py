@@ -1,4 +1,4 @@
-"""Closed-loop studies of the controllers on MODEL's simulator: default uncertainty, the gain set
+"""Closed-loop studies of the controllers on the flight simulator: default uncertainty, the gain set
 of each profile, Monte Carlo over uncertain vehicles.
 
 The real vehicle differed from its model (docs/facts.md: the commanded hover thrust showed a 14 %

@@ -1,7 +1,7 @@
 """Small geometry helpers for the MAVLink edge: quaternions, Euler angles, flat-earth geodesy.
 
-Pure numpy; the quaternion algebra is MODEL's (:mod:`flight.model.frames`, the one place that maps
-the thesis frames). ``q_wxyz`` rotates body FRD (= frame J, nose along the thrust) -> NED, as
+Pure numpy; the quaternion algebra is :mod:`flight.model.frames`'s (the one place that maps the
+thesis frames). ``q_wxyz`` rotates body FRD (= frame J, nose along the thrust) -> NED, as
 ``flight.types`` defines it; Euler angles are ZYX.
 """
 

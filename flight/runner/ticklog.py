@@ -1,7 +1,7 @@
 """Per-tick records of the runner and their writer to the flight log.
 
 Writing (JSON encoding, chunk compression) happens on a background thread so a chunk flush never
-delays a tick; the loop only appends to a queue. The channels follow LOGS' layout
+delays a tick; the loop only appends to a queue. The channels follow the recorder's layout
 (``flight/log/recorder.py``), log time = the runner's run time ``run_t_s`` (wall seconds since
 ``start()``, or vehicle seconds in lockstep):
 

@@ -1,6 +1,6 @@
-"""The simulator's plain controller, ``"cascaded"`` (until CONTROL's MRAC is the default).
+"""The simulator's plain controller, ``"cascaded"``.
 
-Not the thesis's LQR baseline of eq. 3.50: that one is CONTROL's ``build_controller("baseline")``.
+Not the thesis's LQR baseline of eq. 3.50: that one is ``flight.control.build_controller("baseline")``.
 
 Quadcopter-mode cascaded controller in the Pixhawk frame P (nose up, P level in hover):
 

@@ -85,16 +85,9 @@ def register_profile(name: str, builder: Callable[..., Trajectory], help_text: s
 
 
 def _load_extensions() -> None:
-    # Profiles defined elsewhere register themselves on import; missing modules are fine while
-    # they are being written.
-    import importlib
-
-    for module in ("flight.trajectory.fixture_profiles",):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as err:
-            if err.name != module:
-                raise
+    # The fixture and transition profiles register themselves when their module is imported. It
+    # imports register_profile from here, so it is imported on first use, not at the top.
+    import flight.trajectory.fixture_profiles  # noqa: F401
 
 
 def profile_names() -> list[str]:

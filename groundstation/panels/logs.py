@@ -1,6 +1,6 @@
 """Logs panel: open logs, browse channels, plot with peak-keeping decimation, zoom, overlay two logs.
 
-Thin over LOGS' :class:`groundstation.services.log_library.LogLibrary` (one per browser: reviewing
+Thin over :class:`groundstation.services.log_library.LogLibrary` (one per browser: reviewing
 is read-only, so it needs no control). Sources: the flights recorded by this ground station, a
 path on the ground-station machine, or a file uploaded from the browser. Zooming re-asks the
 library for the window, so the decimation (min/max by default, or LTTB) is redone at the new

@@ -57,7 +57,7 @@ class Airframe:
 
 
 def load_airframe() -> Airframe:
-    """Dimensions from MODEL's vehicle parameters when available (else the thesis's numbers)."""
+    """Dimensions from the flight model's vehicle parameters when available (else the thesis's numbers)."""
     try:
         from flight.model.params import load_vehicle
         from flight.sim.packing import tail_height_m

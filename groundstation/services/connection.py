@@ -1,6 +1,6 @@
 """Vehicle connection: the embedded simulated vehicle (default) or a real one by URL.
 
-The simulated vehicle is LINK's PX4-like MAVLink endpoint (``SimVehicleServer``) around MODEL's
+The simulated vehicle is the PX4-like MAVLink endpoint (``SimVehicleServer``) around the flight
 simulator, served on a free loopback port and reached through the same ``open_vehicle`` as a real
 one, so the ground station exercises the real MAVLink path either way. Telemetry samples are thinned
 here (``sample_interval_s``) before anything else touches them: the link may deliver thousands of
@@ -83,7 +83,7 @@ class VehicleConnection:
     ) -> None:
         """Serve a simulated vehicle on a free loopback port and connect to it over MAVLink.
 
-        LINK's ``sim:`` URL starts a ``SimVehicleServer`` around a new ``flight.sim.Simulator``
+        The ``sim:`` URL starts a ``SimVehicleServer`` around a new ``flight.sim.Simulator``
         and connects a real MAVLink client to it; closing the vehicle stops the server.
         """
         from flight.link import open_vehicle

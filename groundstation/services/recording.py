@@ -1,4 +1,4 @@
-"""Recording on/off: whether the next flight gets an MCAP log (LOGS' Recorder, written by the runner).
+"""Recording on/off: whether the next flight gets an MCAP log (flight.log's Recorder, written by the runner).
 
 The runner writes every tick to the recorder it is given; this service decides whether there is
 one, where it goes (``<directory>/<UTC time>-<trajectory>.mcap``) and closes it when the run ends.

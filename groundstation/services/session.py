@@ -1,6 +1,6 @@
 """Who may act: several browsers watch, at most one holds control.
 
-Rules (issue 7, item 3): any browser may watch; one browser holds control at a time and must release
+Rules: any browser may watch; one browser holds control at a time and must release
 it before another can take it; an action from a watcher is refused with a message naming the holder.
 A browser that disconnects releases control (otherwise a closed tab would lock everyone out).
 No viser here: clients are plain integer ids, so the rules are tested without a browser.

@@ -1,4 +1,4 @@
-"""The stand runner on the real simulated stand: MODEL's flight model behind LINK's PX4-like
+"""The stand runner on the real simulated stand: the flight model behind the PX4-like
 MAVLink endpoint (loopback UDP, lockstep), the simulated cells behind real CAN frames (python-can
 virtual bus). Faults: a cell silent mid-sweep, garbage frames, the MAVLink link dropping, the
 battery leaving its window. Each: outputs zero, journal intact, resume finishes the same fit."""

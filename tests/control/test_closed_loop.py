@@ -1,4 +1,4 @@
-"""Closed loop on MODEL's simulator: profiles, the CLI keys, Monte Carlo, plots, rate convergence."""
+"""Closed loop on the flight simulator: profiles, the CLI keys, Monte Carlo, plots, rate convergence."""
 
 from __future__ import annotations
 

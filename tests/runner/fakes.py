@@ -2,7 +2,7 @@
 
 Used only for what the real simulated vehicle cannot provoke on demand (a controller that hangs
 inside ``update``, a vehicle that refuses OFFBOARD, exact control of telemetry timing). The
-end-to-end tests fly LINK's real simulated vehicle over MAVLink instead.
+end-to-end tests fly the real simulated vehicle over MAVLink instead.
 
 The plant is vertical only: down acceleration g (1 - u1 / U_HOVER) when armed, clamped on the
 ground (down = 0).

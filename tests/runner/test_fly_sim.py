@@ -1,4 +1,4 @@
-"""The runner against LINK's real simulated PX4-like vehicle over loopback MAVLink.
+"""The runner against the real simulated PX4-like vehicle over loopback MAVLink.
 
 Faults are made by a real UDP proxy on 127.0.0.1 (``proxy.py``) between the runner's vehicle link
 and the simulated vehicle. Every failsafe test checks the *vehicle side* at the end: the simulated
@@ -38,7 +38,7 @@ pytestmark = pytest.mark.slow
 
 # Overruns are not the subject here (the watchdog's own tests are); a loaded CI machine must not
 # turn these into overrun aborts. Stale / invalid / jump limits stay at their defaults.
-# MODEL's baseline: the subject is the runner's path, not a controller still being tuned.
+# The baseline (no adaptation): the subject is the runner's path, not a controller's tuning.
 CONTROLLER = "baseline"
 TOLERANT = WatchdogConfig(overrun_periods=10.0, overrun_abort_count=50, hang_abort_s=1.0)
 

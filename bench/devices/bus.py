@@ -12,13 +12,14 @@
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 import can
 
 from flight.errors import ConfigError, LinkError
 
 
-def parse_channel(spec: str) -> tuple[str, dict[str, object]]:
+def parse_channel(spec: str) -> tuple[str, dict[str, Any]]:
     """(python-can interface, keyword arguments) for ``spec`` (see module doc)."""
     if ":" not in spec:
         raise ConfigError(f"CAN channel {spec!r}: expected 'interface:channel', e.g. virtual:stand")
@@ -36,7 +37,7 @@ def parse_channel(spec: str) -> tuple[str, dict[str, object]]:
             ) from err
     if iface == "slcan":
         path, _, baud = rest.partition("@")
-        kwargs: dict[str, object] = {"channel": path}
+        kwargs: dict[str, Any] = {"channel": path}
         if baud:
             kwargs["ttyBaudrate"] = int(baud)
         return iface, kwargs

@@ -7,6 +7,7 @@ which cell (rig TOML ``cell.can_id``).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -38,6 +39,7 @@ class CellFrame:
 @lru_cache(maxsize=1)
 def _message() -> Message:
     db = cantools.database.load_file(str(DBC_PATH))
+    assert isinstance(db, cantools.database.can.Database), DBC_PATH  # a DBC file is a CAN database
     return db.get_message_by_name("LoadCell")
 
 
@@ -76,10 +78,20 @@ def decode(can_id: int, data: bytes) -> CellFrame:
         sig = _message().decode(bytes(data), decode_choices=False, scaling=False)
     except Exception as err:  # cantools raises several types for bad payloads
         raise GarbledFrame(f"id 0x{can_id:03X}: {err}") from err
+    if not isinstance(sig, dict):  # only container messages decode to a list
+        raise GarbledFrame(f"id 0x{can_id:03X}: not a LoadCell frame")
     return CellFrame(
         can_id,
-        int(sig["value_counts"]),
-        int(sig["status"]),
-        int(sig["sequence"]),
-        int(sig["temperature_c"]),
+        _raw(sig, "value_counts"),
+        _raw(sig, "status"),
+        _raw(sig, "sequence"),
+        _raw(sig, "temperature_c"),
     )
+
+
+def _raw(signals: Mapping[str, object], name: str) -> int:
+    """A raw (unscaled) signal value: an integer, since the frame is decoded with scaling off."""
+    value = signals[name]
+    if not isinstance(value, int | float):
+        raise GarbledFrame(f"signal {name}: {value!r} is not a number")
+    return int(value)

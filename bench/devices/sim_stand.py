@@ -18,6 +18,7 @@ import contextlib
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import can
 import numpy as np
@@ -126,6 +127,12 @@ class SimulatedCells:
         return out
 
 
+class FrameSink(Protocol):
+    """Where :class:`SimStand` sends its frames: a python-can bus or the socketcand server."""
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None: ...
+
+
 class SimStand:
     """Publishes the simulated cells of a simulator on a CAN bus.
 
@@ -144,7 +151,7 @@ class SimStand:
         self,
         rig: Rig,
         truth: TruthFn,
-        bus: can.BusABC,
+        bus: FrameSink,
         behaviour: CellBehaviour | None = None,
         seed: int = 0,
     ) -> None:
@@ -219,8 +226,8 @@ def _cells_arrays(cells: object) -> tuple[NDArray[np.float64], NDArray[np.float6
     per-rotor records with those attributes)."""
     if hasattr(cells, "thrust_n"):
         return (
-            np.asarray(cells.thrust_n, dtype=float),  # type: ignore[attr-defined]
-            np.asarray(cells.torque_nm, dtype=float),  # type: ignore[attr-defined]
+            np.asarray(cells.thrust_n, dtype=np.float64),  # type: ignore[attr-defined]
+            np.asarray(cells.torque_nm, dtype=np.float64),  # type: ignore[attr-defined]
         )
     seq = list(cells)  # type: ignore[call-overload]
     return (

@@ -70,5 +70,5 @@ def arms_from_vehicle(params: object | None = None) -> MomentArms:
     from flight.model.params import load_vehicle
 
     p = params if params is not None else load_vehicle()
-    pos_j = np.asarray(p.rotor_positions_frd_m(), dtype=float)  # type: ignore[attr-defined]
+    pos_j = np.asarray(p.rotor_positions_frd_m(), dtype=np.float64)  # type: ignore[attr-defined]
     return arms_from_positions(pos_j @ C_P_FROM_J.T)

@@ -191,7 +191,7 @@ def anchored_at_origin(m: PolyMap) -> PolyMap:
     comparisons with the thesis use it for U2..U4 (and report the unshifted difference too).
     """
     poly = np.polynomial.Polynomial(m.coefficients)
-    roots = [r.real for r in (poly.roots()) if abs(r.imag) < 1e-9]
+    roots = [float(r.real) for r in np.asarray(poly.roots(), dtype=complex) if abs(r.imag) < 1e-9]
     lo, hi = m.usable_range
     inside = [r for r in roots if lo <= r <= hi] or roots
     x0 = min(inside, key=abs)

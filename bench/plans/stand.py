@@ -22,10 +22,10 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, TypeGuard
 
 from bench.plans.base import Mark, Plan, Prompt, Sample, SetInputs, Settle, Step, concat
-from bench.rig import Rig
+from bench.rig import Axis, Rig
 from flight.errors import ConfigError
 from flight.types import ActuatorInputs
 
@@ -125,7 +125,7 @@ def _points(cfg: StandConfig, experiment: Experiment) -> Iterator[tuple[float, f
 
 def _check(cfg: StandConfig, experiment: Experiment) -> None:
     rig, lim = cfg.rig, cfg.rig.limits
-    axis = "torque" if experiment == "mz" else "thrust"
+    axis: Axis = "torque" if experiment == "mz" else "thrust"
     if not rig.has_axis(axis):
         raise ConfigError(
             f"rig {rig.name} ({rig.source}) has no {axis} cell: cannot run {experiment}"
@@ -141,9 +141,13 @@ def _check(cfg: StandConfig, experiment: Experiment) -> None:
             )
 
 
-def experiment_plan(cfg: StandConfig, experiment: Experiment) -> Plan:
+def _is_experiment(name: str) -> TypeGuard[Experiment]:
+    return name in EXPERIMENTS
+
+
+def experiment_plan(cfg: StandConfig, experiment: str) -> Plan:
     """The plan of one algorithm (thrust = 4.2.1, mx = 4.2.2, my = 4.2.3, mz = 4.2.4)."""
-    if experiment not in EXPERIMENTS:
+    if not _is_experiment(experiment):
         raise ConfigError(f"unknown experiment {experiment!r}: expected one of {EXPERIMENTS}")
     _check(cfg, experiment)
     rig = cfg.rig

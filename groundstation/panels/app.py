@@ -167,7 +167,7 @@ class GcsServer:
             else:
                 failures[0] += 1
                 status.content = f"**Wrong token** ({failures[0]} failed attempt(s))."
-                text.value = ""
+                text.value = ""  # type: ignore[misc]  # viser: settable
 
         enter.on_click(check)
 

@@ -46,6 +46,16 @@ class ClientContext:
             return False
         return True
 
+    def on_click(
+        self, action: str, fn: Callable[[], Any], needs_control: bool = True
+    ) -> Callable[[Any], None]:
+        """A viser click callback that runs :meth:`act` (viser's callbacks return None)."""
+
+        def callback(_event: Any) -> None:
+            self.act(action, fn, needs_control)
+
+        return callback
+
     def notify(self, notice: Notice) -> None:
         self.client.add_notification(
             notice.title,

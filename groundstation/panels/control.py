@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import viser
 
@@ -27,9 +27,7 @@ class EmergencyStop:
             order=-100,
         )
         self.button.on_click(
-            lambda _: ctx.act(
-                "emergency stop", ctx.station.host.emergency_stop, needs_control=False
-            )
+            ctx.on_click("emergency stop", ctx.station.host.emergency_stop, needs_control=False)
         )
 
 
@@ -93,13 +91,13 @@ class ControlPanel:
         self.status = gui.add_markdown("")
 
         self.controller.on_update(self._on_controller)
-        self.apply.on_click(lambda _: ctx.act("choose controller", self._choose))
+        self.apply.on_click(ctx.on_click("choose controller", self._choose))
         self.recording.on_update(self._on_recording)
-        self.arm.on_click(lambda _: ctx.act("arm", self._open_arm_modal))
+        self.arm.on_click(ctx.on_click("arm", self._open_arm_modal))
         actions = {"Start": host.start, "Hold": host.hold, "Land": host.land, "Stop": host.stop}
         self.buttons.on_click(lambda event: self._flight_action(actions, event.target.value))
 
-    def _flight_action(self, actions: dict[str, Callable[[], object]], name: str) -> None:
+    def _flight_action(self, actions: Mapping[str, Callable[[], object]], name: str) -> None:
         self.ctx.act(name.lower(), actions[name])
         self.update()  # the new run state shows now, not at the next text refresh
 
@@ -107,7 +105,7 @@ class ControlPanel:
         sets = list(self.options.get(self.controller.value, ()))
         if sets:
             self.gain_set.options = sets
-            self.gain_set.value = sets[0]
+            self.gain_set.value = sets[0]  # type: ignore[misc]  # viser: settable
 
     def _choose(self) -> None:
         choice = ControllerChoice(
@@ -125,7 +123,7 @@ class ControlPanel:
             self.ctx.station.recording.set_enabled(wanted)
 
         if not self.ctx.act("recording", apply):
-            self.recording.value = self.ctx.station.recording.enabled
+            self.recording.value = self.ctx.station.recording.enabled  # type: ignore[misc]  # viser: settable
 
     def _open_arm_modal(self) -> None:
         """The explicit confirmation: shows what will be armed and with what; Confirm arms."""

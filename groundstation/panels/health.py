@@ -59,13 +59,9 @@ class HealthPanel:
             self.simulate = gui.add_button("Start simulated vehicle", icon=viser.Icon.CPU)
             self.disconnect = gui.add_button("Disconnect", icon=viser.Icon.PLUG_X)
         station = ctx.station
-        self.connect.on_click(
-            lambda _: ctx.act("connect", lambda: station.connect(str(self.url.value)))
-        )
-        self.simulate.on_click(
-            lambda _: ctx.act("start simulated vehicle", station.start_simulated)
-        )
-        self.disconnect.on_click(lambda _: ctx.act("disconnect", station.disconnect))
+        self.connect.on_click(ctx.on_click("connect", lambda: station.connect(str(self.url.value))))
+        self.simulate.on_click(ctx.on_click("start simulated vehicle", station.start_simulated))
+        self.disconnect.on_click(ctx.on_click("disconnect", station.disconnect))
 
     def update(self) -> None:
         text = health_markdown(self.ctx.station.connection.health_view())

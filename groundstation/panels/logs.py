@@ -15,11 +15,12 @@ from typing import Any
 
 import numpy as np
 import viser
+from viser import uplot
 
 from flight.errors import QrbpError
 from groundstation.panels.common import ClientContext
 from groundstation.services.errors import ActionRefused
-from groundstation.services.log_library import LogLibrary, SeriesData
+from groundstation.services.log_library import LogLibrary, Method, SeriesData
 
 NONE = "(none)"
 MAX_POINTS = 1500
@@ -129,7 +130,7 @@ class LogsPanel:
         ids = [f"{i.log_id}: {Path(i.path).name}" for i in self.library.logs()]
         self.log_a.options = ids
         self.log_b.options = [NONE, *ids]
-        self.log_a.value = f"{info.log_id}: {Path(info.path).name}"
+        self.log_a.value = f"{info.log_id}: {Path(info.path).name}"  # type: ignore[misc]  # viser: settable
         rec = (
             f"; {info.recovery}"
             if info.recovery and "complete" not in info.recovery.lower()
@@ -153,10 +154,10 @@ class LogsPanel:
         names = [c.name for c in channels] or [NONE]
         self.channel.options = names
         preferred = next((n for n in ("norm:position", "/state") if n in names), names[0])
-        self.channel.value = preferred
+        self.channel.value = preferred  # type: ignore[misc]  # viser: settable
         self._fill_columns()
         info = next(i for i in self.library.logs() if i.log_id == log_id)
-        self.t0.value, self.t1.value = 0.0, round(info.duration_s, 2)
+        self.t0.value, self.t1.value = 0.0, round(info.duration_s, 2)  # type: ignore[misc]  # viser: settable
 
     def _fill_columns(self) -> None:
         log_id = self._id(self.log_a.value)
@@ -166,7 +167,7 @@ class LogsPanel:
             (c.columns for c in self.library.channels(log_id) if c.name == self.channel.value), ()
         )
         self.column.options = list(cols) or [NONE]
-        self.column.value = self.column.options[0]
+        self.column.value = self.column.options[0]  # type: ignore[misc]  # viser: settable
 
     # ---------------------------------------------------------------- plotting
     def _plot_full(self) -> None:
@@ -183,7 +184,7 @@ class LogsPanel:
             window = (lo, hi)
         assert window is None or isinstance(window, tuple)
         b = self._id(self.log_b.value)
-        method = "lttb" if self.method.value == "lttb" else "minmax"
+        method: Method = "lttb" if self.method.value == "lttb" else "minmax"
         channel, column = self.channel.value, self.column.value
         if b is not None and b != a:
             sa, sb = self.library.overlay(a, b, channel, column, window, MAX_POINTS, method)
@@ -194,7 +195,7 @@ class LogsPanel:
                 None,
             )
         data = overlay_arrays(sa, sb)
-        series: list[dict[str, Any]] = [
+        series: list[uplot.Series] = [
             {"label": "t (s)"},
             {"label": f"A {column}", "stroke": "black", "width": 1.2},
         ]

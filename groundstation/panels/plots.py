@@ -13,6 +13,7 @@ import threading
 from typing import Any
 
 import numpy as np
+from viser import uplot
 
 from groundstation.panels.common import ClientContext
 from groundstation.services.telemetry import PlotSeries
@@ -77,10 +78,13 @@ def needs_new_range(current: tuple[float, float], wanted: tuple[float, float]) -
     return outside or too_wide
 
 
-AXIS = {"grid": {"show": True, "stroke": "#e6e6e6", "width": 1}, "ticks": {"show": False}}
+AXIS: uplot.Axis = {
+    "grid": {"show": True, "stroke": "#e6e6e6", "width": 1},
+    "ticks": {"show": False},
+}
 """uPlot's look (given axes replace its defaults): light grid lines, no tick marks."""
 
-SERIES = (
+SERIES: tuple[uplot.Series, ...] = (
     {"label": "t (s)"},
     {"label": "measured", "stroke": "black", "width": 1.5},
     {"label": "commanded", "stroke": "red", "width": 1.5},

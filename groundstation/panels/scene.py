@@ -6,6 +6,7 @@ positions and the FRD -> NED attitude quaternion go to viser unchanged.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,7 +66,7 @@ def load_airframe() -> Airframe:
         return Airframe()
     try:
         p = load_vehicle()
-        positions = tuple(tuple(float(v) for v in r.position_frd_m) for r in p.rotors)
+        positions = tuple(_xyz(r.position_frd_m) for r in p.rotors)
         return Airframe(
             span_m=p.wings.span_m,
             chord_m=p.wings.chord_m,
@@ -95,7 +96,11 @@ def ground_grid_segments(
     return np.concatenate([north, east]).astype(np.float32)
 
 
-def _segments(points_ned_m: FloatArray) -> FloatArray:
+def _xyz(v: Sequence[float]) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def _segments(points_ned_m: FloatArray) -> NDArray[np.float32]:
     """Consecutive points as line segments (n - 1, 2, 3)."""
     p = np.asarray(points_ned_m, dtype=np.float32)
     if p.shape[0] < 2:
@@ -220,7 +225,7 @@ class ScenePanel:
 
 def draw_stand(scene: viser.SceneApi, parts: list[Primitive]) -> list[viser.SceneNodeHandle]:
     """Add a stand's parts; returns its two root frames (removing them removes every part)."""
-    roots = [
+    roots: list[viser.SceneNodeHandle] = [
         scene.add_frame(FIXED_ROOT, show_axes=False),
         scene.add_frame(MOVING_ROOT, show_axes=False),
     ]
@@ -232,15 +237,30 @@ def draw_stand(scene: viser.SceneApi, parts: list[Primitive]) -> list[viser.Scen
 
 
 def _add_part(scene: viser.SceneApi, p: Primitive) -> None:
-    pose = {"position": p.position, "wxyz": p.wxyz}
     if p.kind == "line":
         segments = np.asarray(p.segments_m, dtype=np.float32)
-        scene.add_line_segments(p.name, segments, p.color, thickness=p.thickness_m, **pose)
+        scene.add_line_segments(
+            p.name, segments, p.color, thickness=p.thickness_m, position=p.position, wxyz=p.wxyz
+        )
         return
-    flat = {"cast_shadow": False, "receive_shadow": False}  # see ScenePanel: no shadow passes
-    if p.kind == "box":
-        scene.add_box(p.name, color=p.color, dimensions=p.dimensions_m, **flat, **pose)
+    if p.kind == "box":  # no shadows: see ScenePanel (no shadow passes)
+        scene.add_box(
+            p.name,
+            color=p.color,
+            dimensions=p.dimensions_m,
+            cast_shadow=False,
+            receive_shadow=False,
+            position=p.position,
+            wxyz=p.wxyz,
+        )
     else:
         scene.add_cylinder(
-            p.name, radius=p.radius_m, height=p.height_m, color=p.color, **flat, **pose
+            p.name,
+            radius=p.radius_m,
+            height=p.height_m,
+            color=p.color,
+            cast_shadow=False,
+            receive_shadow=False,
+            position=p.position,
+            wxyz=p.wxyz,
         )

@@ -28,6 +28,7 @@ from functools import lru_cache
 from typing import Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bench.rig import load_rig
 from flight.model.frames import hover_quat, quat_multiply, quat_to_rotation
@@ -35,6 +36,8 @@ from flight.model.params import VehicleParams, load_vehicle
 from flight.sim.packing import STAND_JOINTS, tail_height_m
 
 Vec3 = tuple[float, float, float]
+Point = Sequence[float] | NDArray[np.float64]
+"""A point or quaternion: a tuple, or a row of the estimate's arrays."""
 Quat = tuple[float, float, float, float]
 Rgb = tuple[int, int, int]
 Kind = Literal["box", "cylinder", "line"]
@@ -103,11 +106,11 @@ class Primitive:
         return self.name.startswith(MOVING_ROOT + "/")
 
 
-def _box(name: str, position: Sequence[float], size_m: Sequence[float], color: Rgb) -> Primitive:
+def _box(name: str, position: Point, size_m: Point, color: Rgb) -> Primitive:
     return Primitive("box", name, _vec(position), color, dimensions_m=_vec(size_m))
 
 
-def _rod(name: str, start: Sequence[float], end: Sequence[float], radius_m: float, color: Rgb):
+def _rod(name: str, start: Point, end: Point, radius_m: float, color: Rgb):
     """A cylinder from ``start`` to ``end`` along one axis (x, y or z) of its frame."""
     a, b = np.asarray(start, float), np.asarray(end, float)
     axis = int(np.argmax(np.abs(b - a)))
@@ -118,7 +121,7 @@ def _rod(name: str, start: Sequence[float], end: Sequence[float], radius_m: floa
     )
 
 
-def _ring(name: str, center: Sequence[float], radius_m: float, normal_axis: int, color: Rgb):
+def _ring(name: str, center: Point, radius_m: float, normal_axis: int, color: Rgb):
     """A circle of line segments about ``center`` in the plane normal to axis 0, 1 or 2."""
     t = np.linspace(0.0, 2 * math.pi, RING_SEGMENTS + 1)
     u, v = [i for i in range(3) if i != normal_axis]
@@ -130,7 +133,7 @@ def _ring(name: str, center: Sequence[float], radius_m: float, normal_axis: int,
     )
 
 
-def _vec(v: Sequence[float]) -> Vec3:
+def _vec(v: Point) -> Vec3:
     return (float(v[0]), float(v[1]), float(v[2]))
 
 
@@ -139,7 +142,7 @@ def _vehicle() -> VehicleParams:
     return load_vehicle()
 
 
-def _hover_frd_to_local(p_frd_m: Sequence[float]) -> np.ndarray:
+def _hover_frd_to_local(p_frd_m: Point) -> np.ndarray:
     """A body point in the stand's frame (NED at zero heading) with the vehicle in hover."""
     return quat_to_rotation(hover_quat(0.0)) @ np.asarray(p_frd_m, float)
 
@@ -150,13 +153,13 @@ def pivot_frd_m(name: str) -> Vec3:
     return _vec(joint.pivot_frd_m) if joint is not None else (0.0, 0.0, 0.0)
 
 
-def mount_point_ned_m(name: str, pos_ned_m: Sequence[float], q_wxyz: Sequence[float]) -> Vec3:
+def mount_point_ned_m(name: str, pos_ned_m: Point, q_wxyz: Point) -> Vec3:
     """Where the stand holds the vehicle, in the world, from the vehicle's pose."""
     rot = quat_to_rotation(np.asarray(q_wxyz, float))
     return _vec(np.asarray(pos_ned_m, float) + rot @ np.asarray(pivot_frd_m(name)))
 
 
-def heading_rad(q_wxyz: Sequence[float]) -> float:
+def heading_rad(q_wxyz: Point) -> float:
     """Heading of the body y axis (the wing) less 90 deg: the yaw, in hover as in level flight."""
     rot = quat_to_rotation(np.asarray(q_wxyz, float))
     return math.atan2(rot[1, 1], rot[0, 1]) - math.pi / 2
@@ -333,7 +336,7 @@ def _local_primitives(name: str) -> list[Primitive]:
     return _generic(name)
 
 
-def _placed(p: Primitive, mount_ned_m: Sequence[float], yaw_rad: float) -> Primitive:
+def _placed(p: Primitive, mount_ned_m: Point, yaw_rad: float) -> Primitive:
     """A fixed part from the stand's frame (about the mount, zero heading) to the world."""
     if p.moves_with_vehicle:
         return p
@@ -342,12 +345,11 @@ def _placed(p: Primitive, mount_ned_m: Sequence[float], yaw_rad: float) -> Primi
     pos = np.asarray(mount_ned_m, float) + (c * x - s * y, s * x + c * y, z)
     turn = np.array([math.cos(yaw_rad / 2), 0.0, 0.0, math.sin(yaw_rad / 2)])
     wxyz = quat_multiply(turn, np.asarray(p.wxyz, float))
-    return replace(p, position=_vec(pos), wxyz=tuple(float(v) for v in wxyz))
+    w, qx, qy, qz = (float(v) for v in wxyz)
+    return replace(p, position=_vec(pos), wxyz=(w, qx, qy, qz))
 
 
-def stand_primitives(
-    name: str, mount_ned_m: Sequence[float], yaw_rad: float = 0.0
-) -> list[Primitive]:
+def stand_primitives(name: str, mount_ned_m: Point, yaw_rad: float = 0.0) -> list[Primitive]:
     """The parts of stand ``name`` held at ``mount_ned_m`` (world NED, m), facing ``yaw_rad``.
 
     ``"free"`` has none; an unknown name gets a generic post with its name.
@@ -357,23 +359,19 @@ def stand_primitives(
     return [_placed(p, mount_ned_m, yaw_rad) for p in _local_primitives(name)]
 
 
-def stand_from_pose(
-    name: str, pos_ned_m: Sequence[float], q_wxyz: Sequence[float]
-) -> list[Primitive]:
+def stand_from_pose(name: str, pos_ned_m: Point, q_wxyz: Point) -> list[Primitive]:
     """The parts of stand ``name`` for a vehicle seen at this pose (hover if the attitude is bad)."""
     pos, q = _sane_pose(pos_ned_m, q_wxyz)
     return stand_primitives(name, mount_point_ned_m(name, pos, q), heading_rad(q))
 
 
-def stand_floor_z_ned_m(name: str, pos_ned_m: Sequence[float], q_wxyz: Sequence[float]) -> float:
+def stand_floor_z_ned_m(name: str, pos_ned_m: Point, q_wxyz: Point) -> float:
     """NED z of the floor the stand ``name`` stands on, for a vehicle seen at this pose."""
     pos, q = _sane_pose(pos_ned_m, q_wxyz)
     return mount_point_ned_m(name, pos, q)[2] + MOUNT_HEIGHT_M
 
 
-def _sane_pose(
-    pos_ned_m: Sequence[float], q_wxyz: Sequence[float]
-) -> tuple[np.ndarray, np.ndarray]:
+def _sane_pose(pos_ned_m: Point, q_wxyz: Point) -> tuple[np.ndarray, np.ndarray]:
     """Position without NaN; a unit attitude quaternion (hover when the given one is bad)."""
     q = np.asarray(q_wxyz, float)
     norm = float(np.linalg.norm(q)) if np.all(np.isfinite(q)) else 0.0

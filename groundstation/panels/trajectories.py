@@ -119,7 +119,7 @@ class TrajectoryPanel:
 
     def _after_add(self, entry: TrajectoryEntry) -> None:
         self.refresh()
-        self.library.value = entry_label(entry)
+        self.library.value = entry_label(entry)  # type: ignore[misc]  # viser: settable
         self._show_summary()
         self.scene.show_preview(entry.preview_ned_m)
         self.ctx.station.notices.info("Trajectory loaded", f"{entry.name}: {entry.summary}")
@@ -163,7 +163,7 @@ class TrajectoryPanel:
             current = self.library.value
             self.library.options = labels
             if current in labels:
-                self.library.value = current
+                self.library.value = current  # type: ignore[misc]  # viser: settable
         sel = store.selected
         text = (
             f"**Selected for flight:** {sel.name} ({sel.summary})"

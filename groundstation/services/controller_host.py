@@ -76,6 +76,7 @@ def controller_options() -> dict[str, tuple[str, ...]]:
         control = importlib.import_module("flight.control")
     except ImportError:
         return dict(FALLBACK_CONTROLLERS)
+    assert control.__file__ is not None  # a package imported from its folder
     gains_dir = Path(control.__file__).parent / "gains"
     sets = tuple(sorted(p.stem for p in gains_dir.glob("*.toml"))) or FALLBACK_CONTROLLERS["mrac"]
     return {"mrac": sets, "baseline": ("default",)}

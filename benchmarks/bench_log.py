@@ -28,7 +28,7 @@ from flight.log import read_log  # noqa: E402
 from flight.log.plots import plot  # noqa: E402
 from flight.log.recorder import Recorder  # noqa: E402
 
-ULOGS = ROOT.parent / "shared" / "data" / "ulog"
+ULOGS = ROOT / "tests" / "data" / "ulog"
 
 
 def generate_flight(path: Path, minutes: float, rate_hz: float = 100.0) -> dict[str, float]:

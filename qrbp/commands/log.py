@@ -19,7 +19,7 @@ from flight.errors import QrbpError
 EPILOG = """examples:
   qrbp log info run.mcap                       summary: channels, rates, modes, gaps, tracking RMS
   qrbp log info flight.ulg --json              the same as one JSON object
-  qrbp log info ../shared/data/acsl_flight_logs/2024_07_23/flight_run_13_58_09
+  qrbp log info tests/data/acsl_flight_logs/2024_07_23/flight_run_13_58_09
   qrbp log plot run.mcap --preset flight --out run.png     (Fig. 5.1-5.4 layout)
   qrbp log plot flight.ulg --out review.html               (Flight Review-like, by flight mode)
   qrbp log export run.mcap --csv out/run_csv

@@ -44,6 +44,7 @@ from flight.model.frames import (
 )
 from flight.model.params import VehicleParams
 from flight.sim._kernel import NX, X_N, X_POS, X_Q, X_VEL, X_W
+from flight.sim.factory import make_simulator
 from flight.sim.simulator import EstimatorConfig, Simulator
 from flight.types import ActuatorInputs, FlightController, Trajectory
 
@@ -219,10 +220,10 @@ def run_simulation(
             f"controller rate {controller_rate_hz:g} Hz must divide the physics rate "
             f"{physics_hz:g} Hz (e.g. 50, 100, 200, 250, 500 Hz at 1 kHz; or set --physics-hz)"
         )
-    sim = Simulator(
-        params,
-        stand=stand,
-        seed=seed,
+    sim = make_simulator(
+        stand,
+        seed,
+        params=params,
         physics_hz=physics_hz,
         mass_scale=mass_scale,
         inertia_scale=inertia_scale,

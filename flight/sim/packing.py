@@ -7,47 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from flight.errors import ConfigError
 from flight.model.aero import AeroTable, build_table
 from flight.model.frames import hover_quat
 from flight.model.params import GRAVITY_M_S2, VehicleParams
 from flight.model.rotor import u_full
 from flight.sim import _kernel as k
-
-STANDS: dict[str, int] = {
-    "free": k.STAND_FREE,
-    "thrust": k.STAND_CLAMPED,
-    "gimbal-long": k.STAND_GIMBAL_LONG,
-    "gimbal-rollyaw": k.STAND_GIMBAL_ROLLYAW,
-    "pendulum": k.STAND_PENDULUM,
-    "pendulum-wood": k.STAND_PENDULUM,
-}
-
-
-@dataclass(frozen=True)
-class StandParams:
-    """Joint of a stand: pivot (body FRD, m), viscous (N m s/rad) and Coulomb (N m) friction.
-
-    ``pendulum``: steel stand of Ch. 4.3.3, tie-rod end 0.2 m below the centre of mass in hover
-    (along -x body), light friction. ``pendulum-wood``: the first wooden stand, whose joint friction
-    made the attitude gains about 4 times the flight gains; modelled as joint friction an order of
-    magnitude above the steel stand's plus a Coulomb torque of 0.25 N m (a quarter of the roll
-    authority), which a controller can only fight with much higher gains.
-    """
-
-    pivot_frd_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    viscous_nms: float = 0.0
-    coulomb_nm: float = 0.0
-
-
-STAND_JOINTS: dict[str, StandParams] = {
-    "free": StandParams(),
-    "thrust": StandParams(),
-    "gimbal-long": StandParams(viscous_nms=0.002, coulomb_nm=0.002),
-    "gimbal-rollyaw": StandParams(viscous_nms=0.002, coulomb_nm=0.002),
-    "pendulum": StandParams((-0.2, 0.0, 0.0), viscous_nms=0.003, coulomb_nm=0.005),
-    "pendulum-wood": StandParams((-0.2, 0.0, 0.0), viscous_nms=0.08, coulomb_nm=0.25),
-}
+from flight.sim.stands import STAND_JOINTS, stand_code
 
 GROUND_STIFFNESS_N_M = 3000.0
 GROUND_DAMPING_N_S_M = 60.0
@@ -77,12 +42,6 @@ class Geometry:
             float(t.alpha_rad[0]),
             t.step_rad,
         )
-
-
-def stand_code(stand: str) -> int:
-    if stand not in STANDS:
-        raise ConfigError(f"stand {stand!r}: expected one of {', '.join(STANDS)}")
-    return STANDS[stand]
 
 
 def build_geometry(params: VehicleParams) -> Geometry:

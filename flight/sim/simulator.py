@@ -32,15 +32,14 @@ from flight.model.mixer import MixerOutput
 from flight.model.params import VehicleParams, load_vehicle
 from flight.sim import _kernel as k
 from flight.sim.mixing import CompiledMixer
-from flight.sim.packing import (
-    build_geometry,
-    initial_state,
-    pack_params,
-    stand_code,
-)
+from flight.sim.packing import build_geometry, initial_state, pack_params
+from flight.sim.stands import stand_code
 from flight.types import ActuatorInputs, StateEstimate
 
 Array = NDArray[np.float64]
+
+PHYSICS_HZ = 1000.0
+"""Default RK4 rate (why RK4 at 1 kHz: the module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -127,7 +126,7 @@ class Simulator:
           (Ch. 4.3.3);
         - "pendulum-wood": the first wooden pendulum: same pivot, heavy joint friction (viscous
           0.08 N m s/rad + Coulomb 0.25 N m), which is why its attitude gains had to be ~4x the
-          flight gains (see ``flight.sim.packing.STAND_JOINTS``).
+          flight gains (see ``flight.sim.stands.STAND_JOINTS``).
     seed
         Seeds the sensor noise; same seed, same result.
     physics_hz
@@ -143,7 +142,7 @@ class Simulator:
         params: VehicleParams | None = None,
         stand: str = "free",
         seed: int = 0,
-        physics_hz: float = 1000.0,
+        physics_hz: float = PHYSICS_HZ,
         *,
         mass_scale: float = 1.0,
         inertia_scale: float = 1.0,
@@ -351,7 +350,7 @@ class BatchSimulator:
         params: VehicleParams | None = None,
         stand: str = "free",
         seed: int = 0,
-        physics_hz: float = 1000.0,
+        physics_hz: float = PHYSICS_HZ,
         *,
         mass_scale: float | Array = 1.0,
         inertia_scale: float | Array = 1.0,

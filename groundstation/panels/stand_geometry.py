@@ -32,7 +32,9 @@ import numpy as np
 from bench.rig import load_rig
 from flight.model.frames import hover_quat, quat_multiply, quat_to_rotation
 from flight.model.params import VehicleParams, load_vehicle
-from flight.sim.packing import STAND_JOINTS, tail_height_m
+from flight.sim import STANDS
+from flight.sim.packing import tail_height_m
+from flight.sim.stands import STAND_JOINTS
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -41,7 +43,7 @@ Kind = Literal["box", "cylinder", "line"]
 
 FIXED_ROOT = "/stand"
 MOVING_ROOT = "/vehicle/stand"
-STAND_NAMES = ("thrust", "gimbal-long", "gimbal-rollyaw", "pendulum", "pendulum-wood")
+STAND_NAMES = tuple(name for name in STANDS if name != "free")
 
 # Dimensions the thesis and the model do not give (chosen, plausible for a bench rig):
 MOUNT_HEIGHT_M = 1.0  # mount point above the floor: a bench-top rig / Fig. 4.9's stand

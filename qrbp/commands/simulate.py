@@ -19,6 +19,7 @@ from flight.control.studies import (
     sample_vehicles,
 )
 from flight.errors import ConfigError
+from flight.sim import STANDS
 from flight.simulate import (
     DEFAULT_CONTROLLER,
     SIM_CONTROLLER,
@@ -47,8 +48,6 @@ gain set (forward -> forward, pendulum-* -> pendulum, transition -> transition, 
 Positions are NED metres relative to the start point. Exit status: 0 when the flight completed,
 1 when it crashed or diverged, 2 on bad arguments.
 """
-
-STANDS = ("free", "thrust", "gimbal-long", "gimbal-rollyaw", "pendulum", "pendulum-wood")
 
 
 def register(parser: argparse.ArgumentParser) -> None:

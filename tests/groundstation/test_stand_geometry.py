@@ -12,7 +12,8 @@ import pytest
 from bench.rig import load_rig
 from flight.model.frames import hover_quat, quat_to_rotation
 from flight.model.params import load_vehicle
-from flight.sim.packing import STAND_JOINTS, STANDS, tail_height_m
+from flight.sim.packing import tail_height_m
+from flight.sim.stands import STAND_JOINTS, STANDS
 from groundstation.panels import stand_geometry as sg
 from groundstation.panels.scene import ScenePanel, load_airframe
 

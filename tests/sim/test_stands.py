@@ -8,7 +8,7 @@ import pytest
 from flight.errors import ConfigError
 from flight.model.frames import quat_to_rotation
 from flight.sim import Simulator
-from flight.sim.packing import STAND_JOINTS
+from flight.sim.stands import STAND_JOINTS
 from flight.types import ActuatorInputs
 
 PUSH = ActuatorInputs(0.6, 0.2, -0.15, 0.1)

@@ -1,5 +1,5 @@
-"""The simulated stand session: MODEL's flight model on the thrust stand behind LINK's PX4-like
-MAVLink endpoint, and the simulated load cells on a CAN bus, wired as the hardware is.
+"""The simulated stand session: the flight model on the thrust stand behind the simulated PX4
+(:mod:`flight.px4sim`), and the simulated load cells on a CAN bus, wired as the hardware is.
 
 - Real time: the vehicle runs in real time (``speed``), the cells publish from a thread at the
   rig's frame rate; the runner uses the wall clock.
@@ -14,7 +14,7 @@ import itertools
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import can
@@ -23,7 +23,11 @@ from bench.clock import Clock, WallClock
 from bench.devices.can_loadcell import CanLoadCells
 from bench.devices.sim_stand import CellBehaviour, SimStand, simulator_truth
 from bench.rig import Rig
+from flight.connect import open_vehicle
 from flight.errors import LinkTimeout
+from flight.link.urls import parse_url
+from flight.px4sim.url import sim_options, start_sim_server
+from flight.sim import BenchSupply, Simulator, make_simulator
 
 _bus_names = itertools.count()
 LOCKSTEP_WAIT_S = 1.0
@@ -95,31 +99,17 @@ class SimSession:
         self.server.stop()  # idempotent; open_vehicle's own server is already stopped
 
 
-def stand_params(rig: Rig) -> Any:
-    """MODEL's vehicle parameters, powered as the rig says (bench supply or vehicle battery)."""
-    from flight.model.params import load_vehicle
-
-    params = load_vehicle()
-    if rig.sim.supply_v is None:
-        return params
-    bat = params.battery
-    cell_v = rig.sim.supply_v / bat.cells
-    supply = replace(
-        bat,
-        capacity_ah=1.0e4,  # a supply does not run down
-        internal_resistance_ohm=rig.sim.resistance_ohm,
-        cell_full_v=cell_v + 1e-6,
-        cell_empty_v=cell_v - 1e-6,
-    )
-    return replace(params, battery=supply)
+BENCH_PHYSICS_HZ = 200.0
+"""Physics rate of the simulated bench: the clamped stand has no dynamics faster than the 20 ms
+rotor lag, so 200 Hz suffices (and divides the runner's ticks exactly)."""
 
 
-def make_simulator(rig: Rig, seed: int = 0) -> Any:
-    from flight.sim import Simulator
-
-    # the clamped stand has no dynamics faster than the 20 ms rotor lag: 200 Hz physics suffices
-    # (and divides the runner's ticks exactly)
-    return Simulator(stand_params(rig), stand="thrust", seed=seed, physics_hz=200.0)
+def rig_simulator(rig: Rig, seed: int = 0) -> Simulator:
+    """The flight model on the thrust stand, powered as the rig says (its bench supply, or the
+    vehicle's battery when the rig names no supply)."""
+    s = rig.sim
+    supply = None if s.supply_v is None else BenchSupply(s.supply_v, s.resistance_ohm)
+    return make_simulator("thrust", seed, supply=supply, physics_hz=BENCH_PHYSICS_HZ)
 
 
 def open_sim_session(
@@ -138,17 +128,12 @@ def open_sim_session(
     ``via(port) -> url``: connect through something else (tests put a fault proxy between the
     vehicle's port and the client); the server is then stopped by :meth:`SimSession.close`.
     """
-    from flight.link import open_vehicle
-
-    sim = simulator if simulator is not None else make_simulator(rig, seed)
+    sim = simulator if simulator is not None else rig_simulator(rig, seed)
     url = f"sim:?stand=thrust&lockstep={'1' if fast else '0'}&dt={tick_s:g}&seed={seed}"
     if via is None:
         vehicle = open_vehicle(url, simulator=sim)
         server = vehicle.server  # type: ignore[attr-defined]
     else:
-        from flight.link.sim_url import sim_options, start_sim_server
-        from flight.link.urls import parse_url
-
         server = start_sim_server(sim_options(parse_url(url)), sim)
         vehicle = open_vehicle(via(server.ports[0]))
         vehicle.server = server  # type: ignore[attr-defined]

@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
-from flight.link import open_vehicle
+from flight.connect import open_vehicle
 from flight.link.link import Link, open_link
-from flight.link.sim_vehicle import SimVehicleServer
+from flight.px4sim.vehicle import SimVehicleServer
 
 
 def _server(**kw: Any) -> SimVehicleServer:

@@ -35,7 +35,7 @@ def _free_udp_port() -> int:
 
 @contextlib.contextmanager
 def _vehicle(kind: str, rate_hz: float) -> Iterator[Any]:
-    from flight.link import open_vehicle
+    from flight.connect import open_vehicle
 
     telemetry_hz = max(100.0, rate_hz)
     if kind == "inproc":

@@ -95,7 +95,7 @@ class Link:
         on_close: Callable[[], None] | None = None,
     ) -> None:
         self.transport = transport
-        self.server: Any = None  # the SimVehicleServer behind a sim: link
+        self.server: Any = None  # the simulated vehicle behind a sim: link (flight.connect)
         self._on_close = on_close
         self.description = transport.description
         self._signing_key = signing_key
@@ -198,15 +198,20 @@ def open_link(
     source_component: int = 190,
     signing_key: bytes | None = None,
     allow_unsigned: Callable[[int], bool] | None = None,
+    on_close: Callable[[], None] | None = None,
 ) -> Link:
-    """Open a :class:`Link` from a URL (see :mod:`flight.link.urls`).
+    """Open a :class:`Link` over the byte transport of a URL (see :mod:`flight.link.urls`);
+    ``on_close`` runs once when the link closes.
 
-    ``sim:`` starts an in-process simulated vehicle on a free loopback port (``link.server``),
-    stopped when the link closes.
+    ``sim:`` is no transport: :func:`flight.connect.open_link` starts the simulated vehicle and
+    links to it.
     """
     parsed = parse_url(url) if isinstance(url, str) else url
     if parsed.scheme == "sim":
-        return _open_sim_link(parsed, source_system, source_component, signing_key)
+        raise ConfigError(
+            f"link URL {parsed}: sim: starts a simulated vehicle; open it with "
+            "flight.connect.open_link or flight.connect.open_vehicle"
+        )
     transport = open_transport(parsed)
     return Link(
         transport,
@@ -214,28 +219,5 @@ def open_link(
         source_component=source_component,
         signing_key=signing_key,
         allow_unsigned=allow_unsigned,
+        on_close=on_close,
     )
-
-
-def _open_sim_link(
-    url: LinkUrl, source_system: int, source_component: int, signing_key: bytes | None
-) -> Link:
-    """``sim:``: start a simulated vehicle on a free loopback port and link to it over UDP."""
-    from flight.link.sim_url import sim_options, start_sim_server
-    from flight.link.transport import UdpOut
-
-    opts = sim_options(url)
-    server = start_sim_server(opts)
-    try:
-        link = Link(
-            UdpOut("127.0.0.1", server.ports[0]),
-            source_system=source_system,
-            source_component=source_component,
-            signing_key=signing_key if signing_key is not None else opts.signing_key,
-            on_close=server.stop,
-        )
-    except BaseException:
-        server.stop()
-        raise
-    link.server = server
-    return link

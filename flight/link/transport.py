@@ -307,7 +307,7 @@ class SerialPort:
 
 
 def open_transport(url: LinkUrl) -> Transport:
-    """Open the transport of a parsed URL (not ``sim:``, which :mod:`flight.link.link` handles)."""
+    """Open the transport of a parsed URL (not ``sim:``, which :mod:`flight.connect` serves)."""
     if url.scheme == "udpin":
         return UdpIn(url.host, url.port)
     if url.scheme == "udpout":

@@ -359,7 +359,7 @@ class ControllerRunner:
         """Wait (bounded) for the first telemetry sample right after connecting.
 
         In lockstep the simulated vehicle's time (and telemetry) advance only with setpoints
-        while disarmed (flight.link.sim_vehicle), so zero actuator controls are sent meanwhile;
+        while disarmed (flight.px4sim.vehicle), so zero actuator controls are sent meanwhile;
         zero inputs to a disarmed vehicle move nothing.
         """
         deadline = self._clock() + timeout_s

@@ -86,7 +86,7 @@ class VehicleConnection:
         LINK's ``sim:`` URL starts a ``SimVehicleServer`` around a new ``flight.sim.Simulator``
         and connects a real MAVLink client to it; closing the vehicle stops the server.
         """
-        from flight.link import open_vehicle
+        from flight.connect import open_vehicle
 
         query = f"stand={stand}&speed={speed:g}&seed={seed}" + ("&lockstep=1" if lockstep else "")
         vehicle = open_vehicle(f"sim:?{query}", telemetry_hz=telemetry_hz)
@@ -103,7 +103,7 @@ class VehicleConnection:
 
     def connect(self, url: str, backend: str = "pymavlink") -> None:
         """Connect to a real (or external simulated) vehicle at ``url``."""
-        from flight.link import open_vehicle
+        from flight.connect import open_vehicle
 
         vehicle = open_vehicle(url, backend=backend)
         try:

@@ -294,7 +294,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         else:
             from bench.clock import WallClock
             from bench.devices.can_loadcell import CanLoadCells
-            from flight.link import open_vehicle
+            from flight.connect import open_vehicle
 
             vehicle = open_vehicle(args.connect)
             vehicle.connect()

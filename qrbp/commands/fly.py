@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib
 import json
 import math
 import sys
@@ -263,9 +262,10 @@ def _url(connect: str, lockstep: bool, rate_hz: float) -> str:
 
 
 def _open_vehicle(url: str, backend: str, timeout_s: float, rate_hz: float) -> Any:
-    link = importlib.import_module("flight.link")
+    from flight.connect import open_vehicle
+
     # telemetry (ODOMETRY) at least at the loop rate, so every tick sees a new sample
-    vehicle = link.open_vehicle(url, backend=backend, telemetry_hz=max(100.0, rate_hz))
+    vehicle = open_vehicle(url, backend=backend, telemetry_hz=max(100.0, rate_hz))
     try:
         vehicle.connect(timeout_s=timeout_s)
     except (LinkError, OSError) as err:

@@ -1,6 +1,6 @@
 """``qrbp sim``: a simulated PX4-like MAVLink vehicle (optionally on a stand).
 
-Thin CLI over :class:`flight.link.sim_vehicle.SimVehicleServer` around ``flight.sim.Simulator``.
+Thin CLI over :class:`flight.px4sim.vehicle.SimVehicleServer` around ``flight.sim.Simulator``.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 from flight.errors import ConfigError
-from flight.link.sim_url import STANDS
+from flight.sim import STANDS
 
 EPILOG = """\
 examples:
@@ -105,9 +105,9 @@ def _start_load_cells(server: Any, args: argparse.Namespace) -> Callable[[], Non
 
 def _build_server(args: argparse.Namespace) -> Any:
     from flight.link.link import parse_signing_key
-    from flight.link.sim_url import make_simulator
-    from flight.link.sim_vehicle import DEFAULT_URLS, SimVehicleServer
     from flight.link.urls import parse_url
+    from flight.px4sim.vehicle import DEFAULT_URLS, SimVehicleServer
+    from flight.sim import make_simulator
 
     # validate everything before building the (slow to import) flight model
     if not (args.dt > 0):

@@ -20,7 +20,7 @@ from bench.journal import Journal, read_journal
 from bench.plans.stand import StandConfig, StandGrids, characterization_plan
 from bench.rig import load_rig
 from bench.runner import STAND_PARAMS, AutoOperator, RunnerConfig, StandRunner, journal_header
-from bench.sim_env import make_simulator, open_sim_session
+from bench.sim_env import open_sim_session, rig_simulator
 from flight.types import ActuatorInputs
 from tests.runner.proxy import UdpProxy
 
@@ -215,7 +215,7 @@ class SaggingSimulator:
 
 def test_battery_below_window_suspends_and_resumes(tmp_path) -> None:
     rig = rig_fast()
-    sim = SaggingSimulator(make_simulator(rig))
+    sim = SaggingSimulator(rig_simulator(rig))
     s = open_sim_session(rig, fast=True, tick_s=TICK_S, simulator=sim)
     try:
         plan = characterization_plan(StandConfig(rig, SMALL))

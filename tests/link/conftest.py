@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 from flight.link.link import Link, open_link
-from flight.link.sim_vehicle import SimVehicleServer
+from flight.px4sim.vehicle import SimVehicleServer
 
 from .standin import StandInSimulator
 

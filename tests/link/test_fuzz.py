@@ -16,7 +16,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from flight.link.link import open_link
-from flight.link.sim_vehicle import SimVehicleServer
+from flight.px4sim.vehicle import SimVehicleServer
 
 from .conftest import RawClient
 from .standin import StandInSimulator

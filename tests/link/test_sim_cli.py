@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from flight.link import open_vehicle
+from flight.connect import open_vehicle
 
 QRBP = [sys.executable, "-m", "qrbp"]
 

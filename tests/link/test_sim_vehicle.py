@@ -12,8 +12,8 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from flight.link import px4
 from flight.link.link import open_link
-from flight.link.sim_vehicle import SimVehicleServer
 from flight.link.vehicle import FlightMode
+from flight.px4sim.vehicle import SimVehicleServer
 
 from .conftest import RawClient
 from .standin import StandInSimulator

@@ -14,9 +14,9 @@ from flight.link import px4
 from flight.link.geo import PX4_SITL_HOME, euler_to_quat, quat_to_euler
 from flight.link.link import parse_signing_key
 from flight.link.mission_items import from_wire, to_wire
-from flight.link.sim_url import sim_options
 from flight.link.urls import parse_url
 from flight.link.vehicle import FlightMode, MissionItem
+from flight.px4sim.url import sim_options
 
 
 @pytest.mark.parametrize(

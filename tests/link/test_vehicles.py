@@ -8,11 +8,10 @@ import time
 import numpy as np
 import pytest
 
+from flight.connect import open_link, open_vehicle
 from flight.errors import ConfigError, LinkError, LinkTimeout
-from flight.link import open_vehicle
-from flight.link.link import open_link
-from flight.link.sim_vehicle import SimVehicleServer
 from flight.link.vehicle import FlightMode, MissionItem, Telemetry
+from flight.px4sim.vehicle import SimVehicleServer
 from flight.types import ActuatorInputs
 
 from .standin import StandInSimulator
@@ -156,6 +155,37 @@ def test_open_link_sim_starts_and_stops_a_vehicle() -> None:
     finally:
         link.close()
     assert server.links == []  # stopped with the link
+
+
+def test_the_link_layer_alone_opens_no_simulated_vehicle() -> None:
+    from flight.link.link import open_link as open_transport_link
+
+    with pytest.raises(ConfigError, match=r"sim:.*flight\.connect"):
+        open_transport_link("sim:")
+
+
+def test_a_simulator_is_refused_for_a_transport_url() -> None:
+    with pytest.raises(ConfigError, match="only be given for sim: URLs"):
+        open_vehicle("udpin:127.0.0.1:0", simulator=StandInSimulator())
+
+
+def test_a_client_that_cannot_be_built_stops_the_vehicle_it_started(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from flight import connect
+
+    started: list[connect.Served] = []
+
+    def serve_and_keep(url, simulator):  # type: ignore[no-untyped-def]
+        started.append(connect.serve_sim(url, simulator))
+        return started[-1]
+
+    monkeypatch.setitem(connect.SERVED, "sim", serve_and_keep)
+    # MAVSDK has no signing: the client is refused after the signed vehicle was started
+    with pytest.raises(ConfigError, match="no MAVLink 2 signing"):
+        open_vehicle(f"sim:?signing_key={KEY_HEX}", backend="mavsdk", simulator=StandInSimulator())
+    assert len(started) == 1
+    assert started[0].server.links == []  # stopped: no links, no threads
 
 
 def test_vehicle_over_tcp() -> None:

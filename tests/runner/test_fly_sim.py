@@ -18,8 +18,8 @@ import time
 import numpy as np
 import pytest
 
-from flight.link import open_vehicle
-from flight.link.sim_url import SimOptions, start_sim_server
+from flight.connect import open_vehicle
+from flight.px4sim.url import SimOptions, start_sim_server
 from flight.runner import (
     ControllerRunner,
     LandingConfig,

@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from flight.link import open_vehicle
+from flight.connect import open_vehicle
 
 BACKENDS = ("pymavlink", "mavsdk")
 TARGETS = ("sim", pytest.param("hardware", marks=pytest.mark.hardware))

@@ -1,6 +1,6 @@
 """Telemetry messages of the simulated vehicle, built from one snapshot of its state.
 
-Which MAVSDK field each message feeds is listed in ``../shared/reference/facts.md``: position <-
+Which MAVSDK field each message feeds is listed in ``docs/facts.md``: position <-
 GLOBAL_POSITION_INT, attitude <- ATTITUDE(_QUATERNION), battery <- BATTERY_STATUS, health <-
 SYS_STATUS (``is_armable`` <- PREARM bit 28), landed state <- EXTENDED_SYS_STATE, odometry / IMU /
 actuator outputs <- ODOMETRY / HIGHRES_IMU / ACTUATOR_OUTPUT_STATUS. All timestamps are the

@@ -1,22 +1,21 @@
 """``sim:`` URLs: an in-process simulated vehicle served on a free loopback port.
 
 ``sim:?stand=thrust&lockstep=1&speed=2&seed=3&dt=0.0025&step=0.0025&signing_key=HEX`` starts a
-:class:`~flight.link.sim_vehicle.SimVehicleServer` around ``flight.sim.Simulator`` listening on
+:class:`~flight.px4sim.vehicle.SimVehicleServer` around ``flight.sim.Simulator`` listening on
 ``udpin:127.0.0.1:<free port>``; the client then talks to it over real loopback MAVLink.
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 from dataclasses import dataclass
-from typing import Any
 
-from flight.errors import ConfigError, LinkError
+from flight.errors import ConfigError
 from flight.link.link import parse_signing_key
 from flight.link.urls import LinkUrl
+from flight.px4sim.vehicle import SimulatorLike, SimVehicleServer
+from flight.sim import STANDS, make_simulator
 
-STANDS = ("free", "thrust", "gimbal-long", "gimbal-rollyaw", "pendulum", "pendulum-wood")
 _TRUE = ("1", "true", "yes", "on")
 _FALSE = ("0", "false", "no", "off", "")
 
@@ -77,25 +76,14 @@ def sim_options(url: LinkUrl) -> SimOptions:
     )
 
 
-def make_simulator(stand: str = "free", seed: int = 0) -> Any:
-    """MODEL's ``flight.sim.Simulator`` on ``stand`` (imported lazily)."""
-    try:
-        sim_module = importlib.import_module("flight.sim")
-        simulator_cls = sim_module.Simulator
-    except (ImportError, AttributeError) as err:
-        raise LinkError(f"sim: needs the flight model flight.sim.Simulator ({err})") from err
-    return simulator_cls(stand=stand, seed=seed)
-
-
 def start_sim_server(
     opts: SimOptions,
-    simulator: Any = None,
+    simulator: SimulatorLike | None = None,
     urls: tuple[str, ...] = ("udpin:127.0.0.1:0",),
     param_file: str | None = None,
-) -> Any:
-    """Start a :class:`SimVehicleServer` for ``opts`` (on a free loopback port by default)."""
-    from flight.link.sim_vehicle import SimVehicleServer
-
+) -> SimVehicleServer:
+    """Start a :class:`SimVehicleServer` for ``opts`` (on a free loopback port by default) around
+    ``simulator``, or around :func:`flight.sim.make_simulator` on the URL's stand."""
     sim = simulator if simulator is not None else make_simulator(opts.stand, opts.seed)
     server = SimVehicleServer(
         sim,

@@ -2,9 +2,9 @@
 
 Any MAVLink client (MAVSDK, pymavlink, MAVProxy, QGroundControl) accepts it as a PX4 autopilot
 (system 1, component 1, MAV_AUTOPILOT_PX4, PX4 mode encoding). What it implements, and why, is
-in ``../shared/reference/facts.md``; the autopilot logic (arming, modes, failsafes, missions) is
-:mod:`flight.link.sim_autopilot`, the protocol pieces are :mod:`flight.link.sim_params`,
-:mod:`flight.link.sim_mission` and :mod:`flight.link.sim_telemetry`.
+in ``docs/facts.md``; the autopilot logic (arming, modes, failsafes, missions) is
+:mod:`flight.px4sim.autopilot`, the protocol pieces are :mod:`flight.px4sim.params`,
+:mod:`flight.px4sim.mission` and :mod:`flight.px4sim.telemetry`.
 
 Clocks
 ------
@@ -59,10 +59,11 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from flight.errors import ConfigError
 from flight.link import px4
-from flight.link import sim_telemetry as tm
 from flight.link.geo import PX4_SITL_HOME, GeoOrigin, quat_j_to_p, quat_to_rotation, to_p_frame
 from flight.link.link import Link, open_link
-from flight.link.sim_autopilot import (
+from flight.link.vehicle import FlightMode
+from flight.px4sim import telemetry as tm
+from flight.px4sim.autopilot import (
     FORCE_MAGIC,
     ActuatorSetpoint,
     AttitudeSetpoint,
@@ -70,10 +71,9 @@ from flight.link.sim_autopilot import (
     CommandResult,
     PositionSetpoint,
 )
-from flight.link.sim_control import GRAVITY_M_S2, PositionTarget
-from flight.link.sim_mission import MissionServer
-from flight.link.sim_params import ParamStore
-from flight.link.vehicle import FlightMode
+from flight.px4sim.control import GRAVITY_M_S2, PositionTarget
+from flight.px4sim.mission import MissionServer
+from flight.px4sim.params import ParamStore
 from flight.types import ActuatorInputs, StateEstimate
 
 DEFAULT_URLS = ("udpout:127.0.0.1:14540", "udpout:127.0.0.1:14550")
@@ -126,7 +126,7 @@ CELL_FULL_V = 4.2
 
 
 class SimulatorLike(Protocol):
-    """What the server needs of ``flight.sim.Simulator`` (MODEL's flight model)."""
+    """What the server needs of ``flight.sim.Simulator``."""
 
     @property
     def t_s(self) -> float: ...

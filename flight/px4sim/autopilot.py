@@ -3,7 +3,7 @@
 No IO and no clock of its own: the server passes ``now_s`` (simulated time) and the estimate of
 each physics step, and a ``stream_clock`` that times the offboard setpoint stream (simulated time,
 or the wall clock in lockstep where simulated time stops when the stream stops; see
-:mod:`flight.link.sim_vehicle`). Behaviour follows PX4 as described in ``../shared/reference/facts.md``:
+:mod:`flight.px4sim.vehicle`). Behaviour follows PX4 as described in ``docs/facts.md``:
 
 - arming runs pre-arm checks (battery, estimate, an offboard stream in OFFBOARD, a mission in
   MISSION); ``force`` (param2 = 21196) skips them; disarming in the air needs ``force``;
@@ -13,7 +13,7 @@ or the wall clock in lockstep where simulated time stops when the stream stops; 
 - OFFBOARD needs a setpoint stream of more than 2 Hz before the switch; losing it for COM_OF_LOSS_T
   while armed triggers COM_OBL_RC_ACT (0/1/5 hold, 2/4 land, 3 RTL, 6/7 disarm);
 - HOLD, TAKEOFF, LAND, RTL and MISSION fly with the internal position controller
-  (:mod:`flight.link.sim_control`). Simplifications: RTL and a mission's NAV_LAND switch the reported
+  (:mod:`flight.px4sim.control`). Simplifications: RTL and a mission's NAV_LAND switch the reported
   mode to AUTO.LAND for the descent; with no RC, MANUAL/STABILIZED command zero thrust and
   ALTCTL/POSCTL hold position.
 """
@@ -30,17 +30,17 @@ from numpy.typing import NDArray
 from pymavlink.dialects.v20 import common as mavlink2
 
 from flight.link.geo import GeoOrigin, quat_j_to_p, quat_to_euler, to_p_frame
-from flight.link.sim_control import (
+from flight.link.vehicle import FlightMode
+from flight.model.frames import tilt_from_hover_rad
+from flight.px4sim.control import (
     InternalGains,
     PositionLoopState,
     PositionTarget,
     attitude_control,
     position_control,
 )
-from flight.link.sim_mission import MissionServer
-from flight.link.sim_params import ParamStore
-from flight.link.vehicle import FlightMode
-from flight.model.frames import tilt_from_hover_rad
+from flight.px4sim.mission import MissionServer
+from flight.px4sim.params import ParamStore
 from flight.types import ActuatorInputs, StateEstimate
 
 FORCE_MAGIC = 21196

@@ -159,7 +159,7 @@ class StandRunner:
     rig, plan
         The rig (limits, timing, slew) and the plan to run.
     vehicle
-        The connected vehicle (``flight.link.open_vehicle(url)``).
+        The connected vehicle (``flight.connect.open_vehicle(url)``).
     sensor
         The load cells.
     clock

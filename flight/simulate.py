@@ -43,8 +43,8 @@ from flight.model.frames import (
     tilt_from_hover_rad,
 )
 from flight.model.params import VehicleParams
+from flight.sim import make_simulator
 from flight.sim._kernel import NX, X_N, X_POS, X_Q, X_VEL, X_W
-from flight.sim.factory import make_simulator
 from flight.sim.simulator import EstimatorConfig, Simulator
 from flight.types import ActuatorInputs, FlightController, Trajectory
 

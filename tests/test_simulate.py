@@ -140,7 +140,7 @@ def test_controls_mrac_flies_hover_through_the_one_selection_point() -> None:
 def test_time_history_as_mcap_read_back_by_the_mcap_library(tmp_path: Path) -> None:
     from mcap.reader import make_reader
 
-    from qrbp.commands.simulate import write_mcap
+    from flight.log.simulation import write_mcap
 
     r = run_simulation("hover", seed=2)
     path = tmp_path / "run.mcap"

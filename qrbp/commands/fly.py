@@ -1,7 +1,7 @@
 """``qrbp fly``: fly a controller along a trajectory over MAVLink (simulated vehicle by default).
 
 The command connects, runs the pre-flight checks, and arms only with ``--arm``; then it streams
-setpoints, switches to OFFBOARD, runs the controller at ``--rate`` from telemetry, lands and
+setpoints, switches to OFFBOARD, runs the controller at ``--rate-hz`` from telemetry, lands and
 disarms. Ctrl-C, a lost link or a watchdog abort end in zero outputs and a disarmed vehicle.
 """
 
@@ -22,13 +22,14 @@ from flight.runner.runner import ControllerRunner, RunResult
 from flight.runner.states import RunnerState, Termination
 from flight.runner.summary import summarize
 from flight.types import FlightController, Trajectory
+from qrbp.commands import options
 
 EPILOG = """\
 examples:
   qrbp fly --arm                          hover profile on an in-process simulated vehicle
   qrbp fly --arm --lockstep --json        the same, as fast as the simulator answers; JSON summary
   qrbp fly --arm --profile forward --out forward.mcap
-  qrbp fly --arm --trajectory path.csv --rate 200
+  qrbp fly --arm --trajectory tests/data/acsl_trajectories/takeoff_1meter.json --rate-hz 200
   qrbp sim &  qrbp fly --connect udpin:0.0.0.0:14540 --arm     a separate simulated vehicle
   qrbp fly --connect /dev/ttyACM0:921600                        checks only; add --arm to fly
   qrbp fly --arm --connect udpin:0.0.0.0:14540 --realtime-priority 50   SCHED_FIFO loop (root)
@@ -40,65 +41,54 @@ disarmed; the reason is printed); 2 bad input or refused (nothing flown); 130 Ct
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.epilog = EPILOG
-    parser.add_argument(
-        "--connect",
-        default="sim:",
-        metavar="URL",
-        help="vehicle link: sim: (in-process simulated vehicle, default), udpin:HOST:PORT, "
-        "udpout:HOST:PORT, tcp:HOST:PORT or a serial device",
-    )
-    parser.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink")
-    src = parser.add_mutually_exclusive_group()
     from flight.trajectory.profiles import profile_names
 
+    parser.formatter_class = options.HelpFormatter
+    parser.epilog = EPILOG
+    options.connection(parser)
+    parser.add_argument(
+        "--connect-timeout", type=float, default=10.0, metavar="S", help="link timeout, s"
+    )
+    src = parser.add_argument_group("trajectory").add_mutually_exclusive_group()
     src.add_argument(
         "--profile",
         default=None,
         metavar="NAME",
-        help=f"built-in profile (default hover; one of {', '.join(profile_names())})",
+        help=f"built-in profile (default: hover; one of {', '.join(profile_names())})",
     )
     src.add_argument(
         "--trajectory", type=Path, default=None, metavar="FILE", help="CSV/.plan/JSON trajectory"
     )
-    parser.add_argument(
-        "--controller",
+    options.controller(
+        parser,
         default=None,
         help="controller name, as qrbp simulate (default: qrbp simulate's default)",
+        gain_set="hover",
     )
-    parser.add_argument(
-        "--gain-set", default="hover", help="gain set of CONTROL's controllers (default hover)"
-    )
-    parser.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="loop rate")
-    parser.add_argument("--arm", action="store_true", help="arm and fly (explicit, required)")
+    options.calibration(parser)
+    options.rate(parser)
+    options.arm(parser, help="arm and fly (explicit, required)")
     parser.add_argument(
         "--lockstep",
         action="store_true",
         help="pace the loop by the simulated vehicle's answers instead of the wall clock "
         "(sim: adds lockstep=1&dt=1/RATE; a separate 'qrbp sim --lockstep' must use the same dt)",
     )
-    parser.add_argument(
-        "--realtime-priority",
-        type=int,
-        default=None,
-        metavar="N",
+    options.realtime_priority(
+        parser,
         help="run this process's threads under SCHED_FIFO (loop at N, 1..99; needs CAP_SYS_NICE): "
         "keeps tick lateness low on a busy computer",
     )
-    parser.add_argument("--out", type=Path, default=None, metavar="FILE.mcap", help="flight log")
-    parser.add_argument(
-        "--connect-timeout", type=float, default=10.0, metavar="S", help="link timeout"
-    )
-    parser.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    options.output(parser, out_help="flight log", metavar="FILE.mcap",
+                   json_help="print one JSON summary on stdout")  # fmt: skip
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     trajectory, traj_source, attachments = _trajectory(args)
-    controller = build_controller(args.controller, args.gain_set, args.rate)
-    url = _url(args.connect, args.lockstep, args.rate)
-    vehicle = _open_vehicle(url, args.backend, args.connect_timeout, args.rate)
+    controller = build_controller(args.controller, args.gain_set, args.rate_hz)
+    url = _url(args.connect, args.lockstep, args.rate_hz)
+    vehicle = _open_vehicle(url, args.backend, args.connect_timeout, args.rate_hz)
     try:
         config = _config(args, url, traj_source)
         recorder = _recorder(args.out, config, attachments)
@@ -109,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
                 controller,
                 trajectory,
                 recorder,
-                rate_hz=args.rate,
+                rate_hz=args.rate_hz,
                 lockstep=args.lockstep,
                 realtime_priority=args.realtime_priority,
             )
@@ -288,7 +278,7 @@ def _config(args: argparse.Namespace, url: str, traj_source: dict[str, Any]) -> 
         "trajectory": traj_source,
         "controller": args.controller,
         "gain_set": args.gain_set,
-        "rate_hz": args.rate,
+        "rate_hz": args.rate_hz,
         "lockstep": bool(args.lockstep),
         "realtime_priority": args.realtime_priority,
         "watchdog": dataclasses.asdict(WatchdogConfig()),

@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from qrbp.commands import options
+
 EPILOG = """\
 examples:
   qrbp gcs                                  simulated vehicle, http://127.0.0.1:8080
@@ -23,97 +25,60 @@ EMERGENCY STOP is always at the top. Other browsers watch until the holder relea
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
-    parser.add_argument(
-        "--host", default="127.0.0.1", help="bind address (default loopback; others need --token)"
-    )
-    parser.add_argument(
-        "--port", type=int, default=8080, help="HTTP port; busy -> next free one (printed)"
-    )
-    parser.add_argument(
+    server = parser.add_argument_group("web server")
+    server.add_argument("--host", default="127.0.0.1", help="bind address (others need --token)")
+    server.add_argument("--port", type=int, default=8080, help="HTTP port; busy -> next free one (printed)")  # fmt: skip
+    server.add_argument(
         "--token",
         default=None,
         help="access token every browser must enter (required off loopback)",
     )
-    parser.add_argument(
-        "--connect",
-        metavar="URL",
-        default=None,
-        help="vehicle URL (default: embedded simulated vehicle)",
-    )
-    parser.add_argument(
-        "--backend",
-        choices=("pymavlink", "mavsdk"),
-        default="pymavlink",
-        help="MAVLink client for --connect",
-    )
-    parser.add_argument(
-        "--no-vehicle", action="store_true", help="start without a vehicle (connect from the page)"
-    )
-    parser.add_argument(
-        "--stand",
-        default="free",
-        help="simulated vehicle's stand: free, thrust, gimbal-long, gimbal-rollyaw, pendulum, pendulum-wood",
-    )
-    parser.add_argument(
-        "--sim-speed",
-        type=float,
-        default=1.0,
-        help="simulated vehicle speed vs real time (default 1)",
-    )
-    parser.add_argument(
-        "--record-dir",
-        type=Path,
-        default=Path("flights"),
-        help="where flight logs go (default ./flights)",
-    )
-    parser.add_argument("--no-record", action="store_true", help="start with recording off")
-    parser.add_argument(
-        "--controller",
-        choices=("mrac", "baseline"),
-        default="mrac",
-        help="initial controller (default mrac; changeable in the page)",
-    )
-    parser.add_argument(
-        "--gain-set", default="hover", help="initial gain set of mrac (default hover)"
-    )
-    parser.add_argument(
-        "--rate-hz", type=float, default=100.0, help="controller rate (default 100 Hz)"
-    )
-    parser.add_argument(
-        "--realtime-priority",
-        type=_fifo_priority,
-        default=None,
-        metavar="N",
-        help="fly with the process's threads under SCHED_FIFO (controller loop at N, 1..99; needs "
-        "CAP_SYS_NICE, e.g. root): a busy laptop then cannot delay controller ticks; refused "
-        "priority is reported and the flight runs at normal priority",
-    )
-    parser.add_argument(
+    server.add_argument(
         "--exit-after",
         type=float,
         default=None,
         metavar="S",
         help="stop after S seconds (smoke tests)",
     )
-    parser.add_argument(
-        "--json",
-        action="store_true",
-        help="print one JSON object {url, port, host, vehicle} when ready",
+    options.connection(
+        parser,
+        default=None,
+        help="vehicle URL (default: the embedded simulated vehicle); as qrbp fly",
     )
+    parser.add_argument(
+        "--no-vehicle", action="store_true", help="start without a vehicle (connect from the page)"
+    )
+    options.stand(
+        parser, choices=None, help="the embedded simulated vehicle's stand, as qrbp sim --stand"
+    )
+    options.sim_speed(parser)
+    parser.add_argument(
+        "--record-dir",
+        type=Path,
+        default=Path("flights"),
+        help="where flight logs go",
+    )
+    parser.add_argument("--no-record", action="store_true", help="start with recording off")
+    options.controller(
+        parser,
+        default="mrac",
+        choices=("mrac", "baseline"),
+        help="initial controller (changeable in the page)",
+        gain_set="hover",
+        gain_set_help="initial gain set of mrac",
+    )
+    options.calibration(parser)
+    options.rate(parser)
+    options.realtime_priority(
+        parser,
+        help="fly with the process's threads under SCHED_FIFO (controller loop at N, 1..99; needs "
+        "CAP_SYS_NICE, e.g. root): a busy laptop then cannot delay controller ticks; refused "
+        "priority is reported and the flight runs at normal priority",
+    )
+    options.output(parser, json_help="print one JSON object {url, port, host, vehicle} when ready")
     parser.set_defaults(func=run)
-
-
-def _fifo_priority(text: str) -> int:
-    """argparse type: a SCHED_FIFO priority 1..99."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= 99:
-        raise argparse.ArgumentTypeError(f"expected an integer 1..99, got {text!r}")
-    return value
 
 
 def run(args: argparse.Namespace) -> int:

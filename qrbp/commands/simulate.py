@@ -3,29 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
-import numpy as np
-
-from flight.control.studies import (
-    DEFAULT_UNCERTAINTY,
-    Uncertainty,
-    monte_carlo,
-    sample_vehicles,
-)
+from flight.control.studies import DEFAULT_UNCERTAINTY
 from flight.errors import ConfigError
-from flight.simulate import (
-    DEFAULT_CONTROLLER,
-    SIM_CONTROLLER,
-    SimResult,
-    SimStatus,
-    run_simulation,
-)
+from flight.simulate import DEFAULT_CONTROLLER, SIM_CONTROLLER, SimStatus, run_simulation
+from qrbp.commands import options
 
 EPILOG = """\
 examples:
@@ -52,39 +37,26 @@ STANDS = ("free", "thrust", "gimbal-long", "gimbal-rollyaw", "pendulum", "pendul
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
-    parser.add_argument("--profile", default="hover", help="trajectory profile (default: hover)")
-    parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default: 0)")
-    parser.add_argument("--stand", default="free", choices=STANDS, help="stand (default: free)")
-    parser.add_argument(
-        "--controller",
+    parser.add_argument("--profile", default="hover", help="trajectory profile")
+    options.stand(parser, choices=STANDS, help="stand the simulated vehicle is mounted on")
+    options.controller(
+        parser,
         default=DEFAULT_CONTROLLER,
-        help=(
-            f"{SIM_CONTROLLER} (the simulator's plain controller) or a flight.control name: "
-            f"mrac, baseline (LQR, no adaptation) (default: {DEFAULT_CONTROLLER})"
-        ),
+        help=f"{SIM_CONTROLLER} (the simulator's plain controller) or a flight.control name: "
+        "mrac, baseline (LQR, no adaptation)",
     )
+    options.calibration(parser)
     unc = DEFAULT_UNCERTAINTY
-    parser.add_argument(
-        "--mass-scale",
-        type=float,
-        default=unc.mass_scale,
-        help=f"true mass / controller's model (default {unc.mass_scale})",
-    )
-    parser.add_argument(
-        "--inertia-scale",
-        type=float,
-        default=unc.inertia_scale,
-        help=f"true inertia / controller's model (default {unc.inertia_scale})",
-    )
-    parser.add_argument(
-        "--aero-scale",
-        type=float,
-        default=unc.aero_scale,
-        help=f"wing forces / controller's model (default {unc.aero_scale})",
-    )
-    parser.add_argument(
+    model = parser.add_argument_group("vehicle vs the controller's model")
+    model.add_argument("--mass-scale", type=float, default=unc.mass_scale,
+                       help="true mass / controller's model")  # fmt: skip
+    model.add_argument("--inertia-scale", type=float, default=unc.inertia_scale,
+                       help="true inertia / controller's model")  # fmt: skip
+    model.add_argument("--aero-scale", type=float, default=unc.aero_scale,
+                       help="wing forces / controller's model")  # fmt: skip
+    model.add_argument(
         "--monte-carlo",
         type=int,
         metavar="N",
@@ -92,49 +64,36 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="fly N vehicles sampled in mass x[1, 1.15], inertia x[0.7, 1.3], wing x[0.8, 1.2]; "
         "report the fraction stable and the distribution of each RMS",
     )
+    options.seed(parser, help="sensor-noise seed (the first of --monte-carlo's)")
+    options.rate(parser)
+    parser.add_argument("--physics-hz", type=float, default=1000.0, metavar="HZ",
+                        help="physics rate, Hz")  # fmt: skip
+    options.output(parser, out_help="write the time history (.csv or .mcap)", metavar="FILE",
+                   json_help="print one JSON summary on stdout")  # fmt: skip
     parser.add_argument(
         "--plot", type=Path, metavar="FILE.png", help="write a Fig. 5.1-5.4-style PNG"
     )
-    parser.add_argument(
-        "--rate", type=float, default=100.0, help="controller rate, Hz (default 100)"
-    )
-    parser.add_argument(
-        "--physics-hz", type=float, default=1000.0, help="physics rate (default 1000)"
-    )
-    parser.add_argument("--out", type=Path, help="write the time history (.csv or .mcap)")
-    parser.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
     parser.set_defaults(func=run)
 
 
 def _run_monte_carlo(args: argparse.Namespace) -> int:
-    vehicles = sample_vehicles(args.monte_carlo, args.seed)
-    bar = None if args.json or not sys.stderr.isatty() else _Bar()
+    from flight.monte_carlo import run_monte_carlo
 
-    def fly(unc: Uncertainty, seed: int) -> dict:
-        result = run_simulation(
+    bar = None if args.json or not sys.stderr.isatty() else _Bar()
+    try:
+        report = run_monte_carlo(
+            args.monte_carlo,
             profile=args.profile,
             controller=args.controller,
-            seed=seed,
+            seed=args.seed,
             stand=args.stand,
-            controller_rate_hz=args.rate,
+            controller_rate_hz=args.rate_hz,
             physics_hz=args.physics_hz,
-            mass_scale=unc.mass_scale,
-            inertia_scale=unc.inertia_scale,
-            aero_scale=unc.aero_scale,
-        )
-        return result.summary()
-
-    try:
-        report = monte_carlo(
-            fly,
-            vehicles,
-            args.seed,
             progress=(lambda i, n: bar.update(i, n)) if bar is not None else None,
         )
     finally:
         if bar is not None:
             bar.close()
-    report.update(profile=args.profile, controller=args.controller, stand=args.stand)
     if args.json:
         print(json.dumps(report))
     else:
@@ -155,8 +114,10 @@ def run(args: argparse.Namespace) -> int:
     if args.monte_carlo is not None:
         return _run_monte_carlo(args)
     out: Path | None = args.out
-    if out is not None and out.suffix.lower() not in (".csv", ".mcap"):
-        raise ConfigError(f"--out {out}: expected a .csv or .mcap file name")
+    if out is not None:
+        from flight.log.simulation import check_output_path
+
+        check_output_path(out)
     bar = _progress_bar(args.json)
     try:
         result = run_simulation(
@@ -164,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
             controller=args.controller,
             seed=args.seed,
             stand=args.stand,
-            controller_rate_hz=args.rate,
+            controller_rate_hz=args.rate_hz,
             mass_scale=args.mass_scale,
             inertia_scale=args.inertia_scale,
             aero_scale=args.aero_scale,
@@ -175,10 +136,9 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     if out is not None:
-        if out.suffix.lower() == ".csv":
-            write_csv(result, out)
-        else:
-            write_mcap(result, out)
+        from flight.log.simulation import write_history
+
+        write_history(result, out)
     if args.plot is not None:
         from flight.control.plots import plot_result
 
@@ -231,73 +191,3 @@ def _print_human(s: dict, out: Path | None) -> None:
     )
     if out is not None:
         print(f"  time history written to {out}")
-
-
-CSV_COLUMNS = (
-    ["t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "qw", "qx", "qy", "qz"]
-    + ["p_rad_s", "q_rad_s", "r_rad_s", "x_sp_m", "y_sp_m", "z_sp_m", "u1", "u2", "u3", "u4"]
-    + [f"motor{i}" for i in range(1, 5)]
-    + [f"thrust{i}_n" for i in range(1, 5)]
-    + ["battery_v"]
-)
-
-
-def write_csv(result: SimResult, path: Path) -> None:
-    """Time history as CSV (atomic: temp file + rename)."""
-    table = np.column_stack(
-        [
-            result.t_s,
-            result.pos_ned_m,
-            result.vel_ned_m_s,
-            result.q_wxyz,
-            result.omega_frd_rad_s,
-            result.pos_sp_ned_m,
-            result.inputs_u,
-            result.motor_outputs,
-            result.rotor_thrust_n,
-            result.battery_v,
-        ]
-    )
-    path = path.resolve()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(CSV_COLUMNS)
-            for row in table:
-                w.writerow([f"{v:.6g}" for v in row])
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def write_mcap(result: SimResult, path: Path) -> None:
-    """Time history as an MCAP log with LOGS' channel layout (``flight.log.recorder``)."""
-    try:
-        from flight.log.recorder import Recorder
-    except ModuleNotFoundError as err:
-        raise ConfigError(f"--out {path}: MCAP needs flight.log.recorder ({err})") from err
-    meta = {"summary": result.summary(), "config": {"vehicle": result.params.source}}
-    attachments = {}
-    src = Path(result.params.source)
-    if src.is_file():
-        attachments[src.name] = src.read_bytes()
-    with Recorder(path, kind="simulation", metadata=meta, attachments=attachments) as rec:
-        for i, t in enumerate(result.t_s):
-            t = float(t)
-            state = {
-                "pos_ned_m": result.pos_ned_m[i].tolist(),
-                "vel_ned_m_s": result.vel_ned_m_s[i].tolist(),
-                "q_wxyz": result.q_wxyz[i].tolist(),
-                "omega_frd_rad_s": result.omega_frd_rad_s[i].tolist(),
-            }
-            rec.write("/truth", t, state)
-            rec.write("/reference", t, {"pos_ned_m": result.pos_sp_ned_m[i].tolist()})
-            rec.write(
-                "/command",
-                t,
-                {"u": result.inputs_u[i].tolist(), "motors": result.motor_outputs[i].tolist()},
-            )
-            rec.write("/battery", t, {"voltage_v": float(result.battery_v[i])})
-            rec.write_pose(t, result.pos_ned_m[i], result.q_wxyz[i])

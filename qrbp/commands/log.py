@@ -9,17 +9,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import sys
 from pathlib import Path
 from typing import Any
 
-from flight.errors import QrbpError
+from qrbp.commands import options
 
 EPILOG = """examples:
   qrbp log info run.mcap                       summary: channels, rates, modes, gaps, tracking RMS
   qrbp log info flight.ulg --json              the same as one JSON object
-  qrbp log info ../shared/data/acsl_flight_logs/2024_07_23/flight_run_13_58_09
+  qrbp log info tests/data/acsl_flight_logs/2024_07_23/flight_run_13_58_09   (a laboratory flight)
   qrbp log plot run.mcap --preset flight --out run.png     (Fig. 5.1-5.4 layout)
   qrbp log plot flight.ulg --out review.html               (Flight Review-like, by flight mode)
   qrbp log export run.mcap --csv out/run_csv
@@ -32,47 +31,29 @@ recorder) is read up to its last complete chunk; 'info' says how much was recove
 
 def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``info``/``plot``/``export``/``compare`` sub-commands."""
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
     sub = parser.add_subparsers(dest="log_command", metavar="SUBCOMMAND", required=True)
 
-    p = sub.add_parser(
-        "info",
-        help="summary of a log",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument(
-        "file", type=Path, help="MCAP, PX4 ULog, or laboratory log (file or flight folder)"
-    )
-    p.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    def add(name: str, help: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help, epilog=EPILOG, formatter_class=options.HelpFormatter)
+
+    log_help = "MCAP, PX4 ULog, or laboratory log (file or flight folder)"
+    p = add("info", "summary of a log")
+    p.add_argument("file", type=Path, help=log_help)
+    options.output(p)
     p.set_defaults(func=run_info)
 
-    p = sub.add_parser(
-        "plot",
-        help="plot a preset to PNG or HTML",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("file", type=Path)
-    p.add_argument(
-        "--preset",
-        choices=("flight", "bench", "attitude"),
-        default="flight",
-        help="which panels (default: flight)",
-    )
-    p.add_argument(
-        "--out", type=Path, required=True, help="output .png (matplotlib) or .html (plotly)"
-    )
+    p = add("plot", "plot a preset to PNG or HTML")
+    p.add_argument("file", type=Path, help=log_help)
+    p.add_argument("--preset", choices=("flight", "bench", "attitude"), default="flight",
+                   help="which panels")  # fmt: skip
+    options.output(p, out_help="output .png (matplotlib) or .html (plotly)", metavar="FILE",
+                   required=True, json_help="")  # fmt: skip
     p.set_defaults(func=run_plot)
 
-    p = sub.add_parser(
-        "export",
-        help="write every topic (and the normalized states) as CSV or Parquet",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("file", type=Path)
+    p = add("export", "write every topic (and the normalized states) as CSV or Parquet")
+    p.add_argument("file", type=Path, help=log_help)
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--csv", type=Path, metavar="DIR", help="one CSV per topic into DIR")
     group.add_argument(
@@ -80,16 +61,10 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     p.set_defaults(func=run_export)
 
-    p = sub.add_parser(
-        "compare",
-        help="compare two logs: metrics table, overlay plot",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = add("compare", "compare two logs: metrics table, overlay plot")
     p.add_argument("a", type=Path, help="first log (drawn black)")
     p.add_argument("b", type=Path, help="second log (drawn blue)")
-    p.add_argument("--json", action="store_true", help="print exactly one JSON object")
-    p.add_argument("--out", type=Path, help="overlay plot .png or .html")
+    options.output(p, out_help="overlay plot .png or .html", metavar="FILE")
     p.set_defaults(func=run_compare)
 
 
@@ -156,38 +131,19 @@ def run_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _safe_name(topic: str) -> str:
-    name = re.sub(r"[^A-Za-z0-9_.-]+", "__", topic.strip("/")) or "topic"
-    return name
-
-
 def run_export(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from flight.log import read_log
+    from flight.log.export import export_tables
 
-    log = read_log(args.file)
     out_dir: Path = args.csv or args.parquet
     kind = "csv" if args.csv else "parquet"
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise QrbpError(f"{out_dir}: cannot create output folder ({err.strerror})") from err
-    frames = [(_safe_name(t), lambda t=t: log.topics[t]) for t in log.topics]
-    frames += [(f"normalized_{g}", lambda g=g: log.normalized(g)) for g in log.normalized_groups()]
-    written = 0
-    for name, get in tqdm(frames, desc="export", unit="table", file=sys.stderr, disable=None):
-        frame = get()
-        if frame is None:
-            continue
-        target = out_dir / f"{name}.{kind}"
-        tmp = target.with_name(target.name + ".tmp")
-        if kind == "csv":
-            frame.to_csv(tmp, index_label="t_s")
-        else:
-            frame.rename(columns=str).to_parquet(tmp)
-        tmp.replace(target)
-        written += 1
+
+    def bar(items: list[Any]) -> Any:
+        return tqdm(items, desc="export", unit="table", file=sys.stderr, disable=None)
+
+    written = export_tables(read_log(args.file), out_dir, kind, bar)
     print(f"wrote {written} {kind} files to {out_dir}", file=sys.stderr)
     return 0
 

@@ -180,8 +180,13 @@ def connection(
 
 
 def is_sim(url: str | None) -> bool:
-    """Whether a ``--connect`` value names the simulated vehicle (``sim:`` with any options)."""
-    return url is not None and url.split("?", 1)[0].rstrip(":") == "sim"
+    """Whether a ``--connect`` value names the simulated vehicle (``sim:`` with any options);
+    a malformed URL is refused in one line naming it."""
+    if url is None:
+        return False
+    from flight.link.urls import parse_url
+
+    return parse_url(url).scheme == "sim"
 
 
 def serve_links(parser: argparse.ArgumentParser, *, help: str) -> None:

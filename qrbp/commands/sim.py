@@ -15,53 +15,53 @@ from typing import Any
 
 from flight.errors import ConfigError
 from flight.link.sim_url import STANDS
+from qrbp.commands import options
 
 EPILOG = """\
 examples:
   qrbp sim                                   # like PX4 SITL: sends to 127.0.0.1:14540 and :14550
-  qrbp sim --url udpin:127.0.0.1:14560       # wait for clients on one port instead
+  qrbp sim --connect udpin:127.0.0.1:14560   # wait for clients on one port instead
   qrbp sim --lockstep                        # time advances with each offboard setpoint (tests)
-  qrbp sim --speed 5 --seed 3                # five times real time
+  qrbp sim --sim-speed 5 --seed 3            # five times real time
   qrbp sim --stand thrust --can socketcand:127.0.0.1:29536   # thrust stand + simulated load cells
   qrbp sim --signing-key $(openssl rand -hex 32)             # refuse unsigned commands
-  qrbp sim --params ~/qrbp/vehicle1.json     # parameters saved per vehicle
+  qrbp sim --params vehicle1-params.json     # parameters saved per vehicle
 
 Connect with: qrbp fly --connect udpin:0.0.0.0:14540, MAVSDK (udpin://0.0.0.0:14540),
 QGroundControl or MAVProxy (udp 14550). Ctrl-C stops it (disarmed).
 
 Lockstep rule: while disarmed or in OFFBOARD, each SET_ACTUATOR_CONTROL_TARGET (or attitude /
 position setpoint) advances simulated time by --dt (default 0.01 s); in other armed modes time
-runs at --speed. Timestamps in all telemetry are simulated time.
+runs at --sim-speed. Timestamps in all telemetry are simulated time.
 """
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
-    parser.add_argument(
-        "--url",
-        action="append",
-        metavar="URL",
+    options.serve_links(
+        parser,
         help="link to serve (repeatable): udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT, "
-        "tcp:HOST:PORT, serial device; default udpout:127.0.0.1:14540 and udpout:127.0.0.1:14550",
+        "tcp:HOST:PORT, serial device (default: udpout:127.0.0.1:14540 and "
+        "udpout:127.0.0.1:14550, as PX4 SITL)",
     )
-    parser.add_argument("--stand", choices=STANDS, default="free", help="stand (default free)")
-    clock = parser.add_mutually_exclusive_group()
-    clock.add_argument("--speed", type=float, default=1.0, help="times real time (default 1)")
+    options.stand(parser, choices=STANDS, help="stand the simulated vehicle is mounted on")
+    clock = parser.add_argument_group("simulated time").add_mutually_exclusive_group()
+    options.sim_speed(clock, retired_speed=True)
     clock.add_argument(
         "--lockstep", action="store_true", help="advance time with the setpoints received"
     )
     parser.add_argument(
-        "--dt", type=float, default=0.01, metavar="S", help="lockstep period per setpoint (0.01)"
+        "--dt", type=float, default=0.01, metavar="S", help="lockstep period per setpoint, s"
     )
     parser.add_argument(
         "--step",
         type=float,
         default=0.004,
         metavar="S",
-        help="real-time physics step, also the finest telemetry period (0.004; 0.0025 for 400 Hz)",
+        help="real-time physics step, also the finest telemetry period, s (0.0025 for 400 Hz)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="sensor-noise seed (default 0)")
+    options.seed(parser, help="sensor-noise seed")
     parser.add_argument("--signing-key", metavar="HEX", help="MAVLink 2 signing key, 64 hex chars")
     parser.add_argument("--params", metavar="FILE", help="JSON file the parameters persist in")
     parser.add_argument(
@@ -72,34 +72,19 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--duration", type=float, metavar="S", help="stop after S wall-clock seconds"
     )
-    parser.add_argument(
-        "--json", action="store_true", help="print one JSON object describing the endpoint"
-    )
+    options.output(parser, json_help="print one JSON object describing the endpoint")
     parser.set_defaults(func=run)
 
 
 def _start_load_cells(server: Any, args: argparse.Namespace) -> Callable[[], None] | None:
-    """Start the simulated load cells on the server's simulator; returns their stop function.
-
-    >>> BENCH HOOK <<<  ``--stand thrust --can URL``: the BENCH engineer wires
-    ``bench.devices.sim_stand`` here, reading ``server.simulator`` under ``server.lock`` and
-    serving the CAN frames at ``args.can``. Contract: ``bench.sim_env.start_cli_cells(server,
-    can_url, seed) -> stop function``.
-    """
+    """``--stand thrust --can URL``: serve the simulated load cells of the server's simulator."""
     if args.can is None:
         return None
     if args.stand != "thrust":
         raise ConfigError(f"--can {args.can}: load cells exist only with --stand thrust")
-    import importlib
+    from bench.sim_env import start_cli_cells
 
-    try:
-        sim_env = importlib.import_module("bench.sim_env")
-        start = sim_env.start_cli_cells
-    except (ImportError, AttributeError) as err:
-        raise ConfigError(
-            f"--can {args.can}: the simulated load cells are not available ({err})"
-        ) from err
-    stop: Callable[[], None] = start(server, args.can, args.seed)
+    stop: Callable[[], None] = start_cli_cells(server, args.can, args.seed)
     return stop
 
 
@@ -112,21 +97,21 @@ def _build_server(args: argparse.Namespace) -> Any:
     # validate everything before building the (slow to import) flight model
     if not (args.dt > 0):
         raise ConfigError(f"--dt {args.dt}: expected a positive period in seconds")
-    if not (args.speed > 0):
-        raise ConfigError(f"--speed {args.speed}: expected a positive factor")
+    if not (args.sim_speed > 0):
+        raise ConfigError(f"--sim-speed {args.sim_speed}: expected a positive factor")
     if not (0.0005 <= args.step <= 0.05):
         raise ConfigError(f"--step {args.step}: expected 0.0005..0.05 s")
     if args.can is not None and args.stand != "thrust":
         raise ConfigError(f"--can {args.can}: load cells exist only with --stand thrust")
-    for url in args.url or ():
+    for url in args.connect or ():
         parse_url(url)
     key = parse_signing_key(args.signing_key) if args.signing_key else None
     simulator = make_simulator(args.stand, args.seed)
     return SimVehicleServer(
         simulator,
-        tuple(args.url) if args.url else DEFAULT_URLS,
+        tuple(args.connect) if args.connect else DEFAULT_URLS,
         lockstep=args.lockstep,
-        speed=args.speed,
+        speed=args.sim_speed,
         seed=args.seed,
         signing_key=key,
         param_file=args.params,

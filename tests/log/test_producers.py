@@ -139,7 +139,7 @@ def test_fly_killed_with_sigkill_is_read_back(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_fixture_run_log(tmp_path: Path) -> None:
     out = tmp_path / "fixture"
-    proc = qrbp("bench", "fixture", "pendulum-balance", "--sim", "--out", out, "--json")
+    proc = qrbp("bench", "fixture", "pendulum-balance", "--connect", "sim:", "--out", out, "--json")
     assert proc.returncode == 0, proc.stderr
     counts = _agree(out / "run.mcap")
     assert counts["/state"] == counts["/fixture/tick"] > 1000

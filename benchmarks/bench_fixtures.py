@@ -1,4 +1,4 @@
-"""Speed of the in-process simulated fixtures (``qrbp bench fixture PROTOCOL --sim``).
+"""Speed of the in-process simulated fixtures (``qrbp bench fixture PROTOCOL --connect sim:``).
 
 For each protocol: simulated seconds, wall seconds, real-time factor (sim / wall), and where the
 time goes per controller tick (controller ``update`` vs simulator ``step`` + ``estimate``). Runs

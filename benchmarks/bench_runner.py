@@ -44,7 +44,7 @@ def _vehicle(kind: str, rate_hz: float) -> Iterator[Any]:
     else:
         port = _free_udp_port()
         proc = subprocess.Popen(
-            [sys.executable, "-m", "qrbp", "sim", "--url", f"udpin:127.0.0.1:{port}"],
+            [sys.executable, "-m", "qrbp", "sim", "--connect", f"udpin:127.0.0.1:{port}"],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )

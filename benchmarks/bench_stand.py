@@ -47,7 +47,7 @@ def run_plan(rig, grids, fast: bool, tick_s: float, out: Path, hold_tick_s=None)
         runner = StandRunner(
             rig, plan, session.vehicle, session.sensor, session.clock, journal,
             operator=AutoOperator(),
-            # COM_OF_LOSS_T 3 s as `qrbp bench --sim` does (wall-clock failsafe, starved CPUs)
+            # COM_OF_LOSS_T 3 s as `qrbp bench --connect sim:` does (wall-clock failsafe, starved CPUs)
             config=RunnerConfig(tick_s=tick_s, arm=True, hold_tick_s=hold_tick_s,
                                 offboard_loss_s=3.0),  # fmt: skip
         )  # fmt: skip

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -20,9 +21,9 @@ def table_name(topic: str) -> str:
 def tables(log: Any) -> list[tuple[str, Callable[[], Any]]]:
     """(name, loader) of every topic and normalized group; loaders read lazily, one at a time."""
     out: list[tuple[str, Callable[[], Any]]] = [
-        (table_name(t), lambda t=t: log.topics[t]) for t in log.topics
+        (table_name(t), partial(log.topics.__getitem__, t)) for t in log.topics
     ]
-    out += [(f"normalized_{g}", lambda g=g: log.normalized(g)) for g in log.normalized_groups()]
+    out += [(f"normalized_{g}", partial(log.normalized, g)) for g in log.normalized_groups()]
     return out
 
 

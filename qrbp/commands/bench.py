@@ -1,4 +1,8 @@
-"""``qrbp bench``: thrust/torque stand procedures (Algorithms 4.2.1-4.2.4), fits and fixtures."""
+"""``qrbp bench``: thrust/torque stand procedures (Algorithms 4.2.1-4.2.4), fits and fixtures.
+
+The work is :mod:`bench.characterize` (runs and fits) and :mod:`bench.cells` (tare, known-weight
+calibration); this module parses, calls them and prints.
+"""
 
 from __future__ import annotations
 
@@ -7,23 +11,11 @@ import json
 import signal
 import sys
 import threading
-import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from flight.errors import ConfigError, QrbpError
-
-FAST_TICK_S = 0.05
-"""Runner tick under --fast: each tick is one lockstep setpoint (20 Hz of simulated time, well
-above PX4's 2 Hz offboard minimum; 2.5 rotor time constants)."""
-
-SIM_OFFBOARD_LOSS_S = 3.0
-"""COM_OF_LOSS_T on the simulated vehicle: the offboard-loss failsafe runs on the wall clock, and
-a starved CI machine can pause this process for more than PX4's 1 s (hardware keeps 1 s)."""
-FAST_HOLD_TICK_S = 0.2
-"""Under --fast, holds advance the lockstep model 0.2 s per setpoint (checks every 0.2 s of
-simulated time, below the 0.25 s stale limit)."""
+from flight.errors import ConfigError
+from qrbp.commands import options
 
 EXPERIMENT_CMDS = {
     "characterize": None,
@@ -32,16 +24,23 @@ EXPERIMENT_CMDS = {
     "my": "my",
     "mz": "mz",
 }
+WHAT = {
+    None: "Algorithms 4.2.1-4.2.4 (all four)",
+    "thrust": "Algorithm 4.2.1 (U1 -> thrust)",
+    "mx": "Algorithm 4.2.2 (U2 -> M_x^P)",
+    "my": "Algorithm 4.2.3 (U3 -> M_y^P)",
+    "mz": "Algorithm 4.2.4 (U4 -> M_z^P, torque cells)",
+}
 
 EPILOG = """\
 examples:
   qrbp bench dry-run characterize --rig thesis-lever     list the steps and the predicted duration
-  qrbp bench characterize --sim --fast --arm --out runs/a   full characterization, simulated stand
-  qrbp bench characterize --sim --fast --out runs/a --json  (--sim implies --arm)
+  qrbp bench characterize --connect sim: --fast --out runs/a   full characterization, simulated
+  qrbp bench characterize --connect sim: --fast --out runs/a --json   (sim: needs no --arm)
   qrbp bench thrust --connect udpin:0.0.0.0:14540 --can socketcand:127.0.0.1:29536/can0 --arm
-  qrbp bench characterize --out runs/a --resume --sim --fast   continue an interrupted run
+  qrbp bench characterize --connect sim: --fast --out runs/a --resume   continue an interrupted run
   qrbp bench fit runs/a/run.mcap                           refit from a run log
-  qrbp bench tare --sim                                    zero the cells
+  qrbp bench tare --can sim:                               zero the (simulated) cells
   qrbp bench calibrate r1-thrust --masses 0,0.2,0.5,1.0    known-weight calibration of one cell
   qrbp bench fixture --help                                attitude fixtures (Ch. 4.3)
 
@@ -52,48 +51,48 @@ With two processes, as with hardware:
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
-    sub = parser.add_subparsers(dest="bench_command", metavar="SUBCOMMAND")
+    sub = parser.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", help="the procedure")
+
+    def add(name: str, help: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help, epilog=EPILOG, formatter_class=options.HelpFormatter)
+
     for name, exp in EXPERIMENT_CMDS.items():
-        what = "Algorithms 4.2.1-4.2.4 (all four)" if exp is None else {
-            "thrust": "Algorithm 4.2.1 (U1 -> thrust)",
-            "mx": "Algorithm 4.2.2 (U2 -> M_x^P)",
-            "my": "Algorithm 4.2.3 (U3 -> M_y^P)",
-            "mz": "Algorithm 4.2.4 (U4 -> M_z^P, torque cells)",
-        }[exp]  # fmt: skip
-        p = sub.add_parser(name, help=f"run {what} and fit the maps", epilog=EPILOG,
-                           formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+        p = add(name, f"run {WHAT[exp]} and fit the maps")
         _run_args(p)
         p.set_defaults(func=_cmd_run, experiment=exp)
-    p = sub.add_parser("dry-run", help="list the steps of a plan and its predicted duration")
-    p.add_argument("plan", nargs="?", default="characterize", choices=list(EXPERIMENT_CMDS))
+    p = add("dry-run", "list the steps of a plan and its predicted duration")
+    p.add_argument("plan", nargs="?", default="characterize", choices=list(EXPERIMENT_CMDS),
+                   help="which plan")  # fmt: skip
     _plan_args(p)
     p.add_argument("--list", action="store_true", help="print every step")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    options.output(p)
     p.set_defaults(func=_cmd_dry_run)
-    p = sub.add_parser("fit", help="refit the maps from a run log (.mcap) or journal (.jsonl)")
-    p.add_argument("log", type=Path)
-    p.add_argument("--rig", default=None, help="rig name for the calibration file (default: log)")
-    p.add_argument("--out", type=Path, default=None, help="folder for plots (default: log's)")
-    p.add_argument("--calib-root", type=Path, default=None, help="default: calib_data")
-    p.add_argument("--vehicle", type=Path, default=None, help="vehicle TOML (rotor geometry)")
-    p.add_argument("--json", action="store_true")
+    p = add("fit", "refit the maps from a run log (.mcap) or journal (.jsonl)")
+    p.add_argument("log", type=Path, help="run.mcap or journal.jsonl of a stand run")
+    p.add_argument("--rig", default=None, help="rig name for the calibration file (default: the log's)")  # fmt: skip
+    p.add_argument("--calib-root", type=Path, default=Path("calib_data"),
+                   help="where calibration files go")  # fmt: skip
+    options.vehicle_file(p)
+    options.output(p, out_help="folder for plots (default: the log's)", metavar="DIR")
     p.set_defaults(func=_cmd_fit)
     for name, helptext in (
         ("tare", "zero every load cell (nothing on the stand, motors off)"),
         ("calibrate", "known-weight calibration of one cell (linear fit, residuals, saved)"),
     ):
-        p = sub.add_parser(name, help=helptext)
+        p = add(name, helptext)
         if name == "calibrate":
             p.add_argument("cell", help="cell name from the rig, e.g. r1-thrust")
             p.add_argument("--masses", required=True, help="known masses in kg, e.g. 0,0.2,0.5")
-        p.add_argument("--rig", default="sim-4cell")
-        p.add_argument("--sim", action="store_true", help="simulated cells")
-        p.add_argument("--can", default=None, help="CAN channel (default: the rig's)")
-        p.add_argument("--duration", type=float, default=2.0, help="averaging time per reading, s")
-        p.add_argument("--out", type=Path, default=None, help="default: calib_data/<rig>/cells")
-        p.add_argument("--json", action="store_true")
+        p.add_argument("--rig", default="sim-4cell", help="rig name (bench/rigs) or TOML path")
+        can = p.add_argument("--can", default=None, metavar="CHANNEL",
+                             help="CAN channel, sim: for simulated cells (default: the rig's)")  # fmt: skip
+        options.deprecated(p, "--sim", can, fixed="sim:", replacement="--can sim:")
+        p.add_argument("--duration", type=float, default=2.0, metavar="S",
+                       help="averaging time per reading, s")  # fmt: skip
+        options.output(p, out_help="folder of the cell files (default: calib_data/RIG/cells)",
+                       metavar="DIR")  # fmt: skip
         p.set_defaults(func=_cmd_tare if name == "tare" else _cmd_calibrate)
     p = sub.add_parser("fixture", help="attitude fixtures (Ch. 4.3): see 'qrbp bench fixture -h'")
     if _selected_bench_command() in (None, "fixture"):
@@ -123,37 +122,47 @@ def _fail(msg: str) -> int:
 
 
 def _plan_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--rig", default="sim-4cell", help="rig name (bench/rigs) or TOML path")
-    p.add_argument("--settle", type=float, default=None, help="settle time per point, s")
-    p.add_argument("--average", type=float, default=None, help="averaging time per point, s")
-    p.add_argument("--directions", default="up,down", help="sweep directions: up,down | up")
-    p.add_argument("--thrust-u1", default=None, help="U1 grid of Alg. 4.2.1, e.g. 0.1,0.5,0.9")
-    p.add_argument("--moment-u1", default=None, help="U1 values of Alg. 4.2.2-4.2.4")
-    p.add_argument("--u2", default=None, help="U2 grid (Alg. 4.2.2)")
-    p.add_argument("--u3", default=None, help="U3 grid (Alg. 4.2.3)")
-    p.add_argument("--u4", default=None, help="U4 grid (Alg. 4.2.4)")
+    g = p.add_argument_group("plan")
+    g.add_argument("--rig", default="sim-4cell", help="rig name (bench/rigs) or TOML path")
+    g.add_argument("--settle", type=float, default=None, metavar="S",
+                   help="settle time per point, s (default: the rig's)")  # fmt: skip
+    g.add_argument("--average", type=float, default=None, metavar="S",
+                   help="averaging time per point, s (default: the rig's)")  # fmt: skip
+    g.add_argument("--directions", default="up,down", help="sweep directions: up,down | up | down")
+    g.add_argument("--thrust-u1", default=None, metavar="LIST",
+                   help="U1 grid of Alg. 4.2.1, e.g. 0.1,0.5,0.9 (default: the thesis's)")  # fmt: skip
+    for opt, what in (("moment-u1", "U1 values of Alg. 4.2.2-4.2.4"), ("u2", "U2 grid (Alg. 4.2.2)"),
+                      ("u3", "U3 grid (Alg. 4.2.3)"), ("u4", "U4 grid (Alg. 4.2.4)")):  # fmt: skip
+        g.add_argument(f"--{opt}", default=None, metavar="LIST", help=f"{what} (default: the thesis's)")  # fmt: skip
 
 
 def _run_args(p: argparse.ArgumentParser) -> None:
     _plan_args(p)
-    p.add_argument("--sim", action="store_true", help="in-process simulated stand and vehicle")
+    options.connection(
+        p,
+        default=None,
+        help="sim: (in-process simulated stand and vehicle) or the vehicle's MAVLink URL "
+        "(hardware or qrbp sim)",
+        backend=False,
+        sim_flag=True,
+    )
     p.add_argument("--fast", action="store_true",
-                   help="with --sim: same plans, no waiting (simulated time, lockstep)")  # fmt: skip
-    p.add_argument("--connect", default=None, help="vehicle MAVLink URL (hardware or qrbp sim)")
-    p.add_argument("--can", default=None, help="CAN channel (default: the rig's can.channel)")
-    p.add_argument("--arm", action="store_true", help="consent to arm: the props will spin")
-    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/bench-...)")
+                   help="with --connect sim:, the same plans without waiting (simulated time, lockstep)")  # fmt: skip
+    p.add_argument("--can", default=None, metavar="CHANNEL",
+                   help="CAN channel of the cells (default: the rig's can.channel)")  # fmt: skip
+    options.arm(p, help="consent to arm: the props will spin")
+    options.output(p, out_help="run folder (default: runs/bench-RIG-TIME)", metavar="DIR")
     p.add_argument("--calib-root", type=Path, default=None,
                    help="where calibration files go (default: OUT/calib_data with --out, else calib_data)")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue the run journaled in --out")
-    p.add_argument("--cells", type=Path, nargs="*", default=[], help="cell calibration JSONs")
-    p.add_argument("--vehicle", type=Path, default=None, help="vehicle TOML (rotor geometry)")
-    p.add_argument("--seed", type=int, default=0, help="simulation seed")
-    p.add_argument("--tick", type=float, default=None,
-                   help="runner tick, s (default 0.01; 0.05 with --fast)")  # fmt: skip
+    p.add_argument("--cells", type=Path, nargs="*", default=[], metavar="FILE",
+                   help="cell calibration JSONs")  # fmt: skip
+    options.vehicle_file(p)
+    options.seed(p)
+    options.rate(p, default=None, tick_flag=True,
+                 help="runner tick rate, Hz (default: 100; 20 in simulated time with --fast)")  # fmt: skip
     p.add_argument("--lever", action="store_true", help="simulated cells with lever friction")
-    p.add_argument("--no-plots", action="store_true")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
 
 
 def _floats(text: str | None, what: str) -> tuple[float, ...] | None:
@@ -166,52 +175,30 @@ def _floats(text: str | None, what: str) -> tuple[float, ...] | None:
 
 
 def _stand_config(args: argparse.Namespace) -> Any:
-    from bench.plans.stand import PlanTiming, StandConfig, StandGrids
-    from bench.rig import load_rig
+    from bench.characterize import Grids, stand_config
 
-    rig = load_rig(args.rig)
-    if getattr(args, "cells", None):
-        from bench.devices.cell_calibration import apply_cell_calibrations
-
-        rig = apply_cell_calibrations(rig, list(args.cells))
-    grids = StandGrids()
-    changes: dict[str, Any] = {}
-    for field, opt in (("thrust_u1", "thrust_u1"), ("moment_u1", "moment_u1"), ("u2", "u2"),
-                       ("u3", "u3"), ("u4", "u4")):  # fmt: skip
-        v = _floats(getattr(args, opt), opt.replace("_", "-"))
-        if v is not None:
-            changes[field] = v
-    dirs = tuple(d.strip() for d in args.directions.split(",") if d.strip())
-    if not dirs or any(d not in ("up", "down") for d in dirs):
-        raise ConfigError(f"--directions {args.directions!r}: expected up,down or up or down")
-    changes["directions"] = dirs
-    grids = replace(grids, **changes)
-    timing = None
-    if args.settle is not None or args.average is not None:
-        timing = PlanTiming(
-            args.settle if args.settle is not None else rig.timing.settle_s,
-            args.average if args.average is not None else rig.timing.average_s,
-        )
-        rig = rig.with_timing(
-            replace(rig.timing, settle_s=timing.settle_s, average_s=timing.average_s)
-        )
-    return StandConfig(rig, grids, timing)
-
-
-def _plan(cfg: Any, experiment: str | None) -> Any:
-    from bench.plans.stand import characterization_plan, experiment_plan
-
-    return characterization_plan(cfg) if experiment is None else experiment_plan(cfg, experiment)
+    grids = Grids(
+        thrust_u1=_floats(args.thrust_u1, "thrust-u1"),
+        moment_u1=_floats(args.moment_u1, "moment-u1"),
+        u2=_floats(args.u2, "u2"),
+        u3=_floats(args.u3, "u3"),
+        u4=_floats(args.u4, "u4"),
+        directions=tuple(d.strip() for d in args.directions.split(",") if d.strip()),
+        settle_s=args.settle,
+        average_s=args.average,
+    )
+    return stand_config(args.rig, grids, getattr(args, "cells", None))
 
 
 # ----- dry-run ------------------------------------------------------------------------------------
 
 
 def _cmd_dry_run(args: argparse.Namespace) -> int:
+    from bench.characterize import plan_for
     from bench.plans.base import dry_run, format_step, step_to_json
 
     cfg = _stand_config(args)
-    plan = _plan(cfg, EXPERIMENT_CMDS[args.plan])
+    plan = plan_for(cfg, EXPERIMENT_CMDS[args.plan])
     d = dry_run(plan, cfg.rig.slew_rate_per_s, cfg.rig.timing.prompt_estimate_s)
     if args.json:
         out: dict[str, Any] = {
@@ -253,92 +240,46 @@ class _ConsoleOperator:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from bench.journal import Journal
-    from bench.runner import AutoOperator, RunnerConfig, StandRunner, journal_header
+    from bench.characterize import StandRun, default_out, run_stand
 
     cfg = _stand_config(args)
-    rig = cfg.rig
-    plan = _plan(cfg, args.experiment)
-    if args.fast and not args.sim:
-        raise ConfigError("--fast needs --sim (simulated time only exists on the simulated stand)")
-    if not args.sim and not args.connect:
-        raise ConfigError("give --connect URL (vehicle) or --sim (simulated stand)")
-    out = args.out or Path("runs") / f"bench-{rig.name}-{time.strftime('%Y%m%dT%H%M%S')}"
-    out.mkdir(parents=True, exist_ok=True)
-    calib_root = args.calib_root or (out / "calib_data" if args.out else Path("calib_data"))
-    header = journal_header(rig, plan)
-    jpath = out / "journal.jsonl"
-    if args.resume:
-        if not jpath.exists():
-            raise ConfigError(f"--resume: no journal at {jpath}")
-        journal = Journal.resume(jpath, {k: header[k] for k in ("rig", "plan", "fingerprint")})
-    else:
-        journal = Journal.create(jpath, header)
-    tick_s = args.tick if args.tick is not None else (FAST_TICK_S if args.fast else 0.01)
-    session = None
+    sim = options.is_sim(args.connect)
+    run = StandRun(
+        experiment=args.experiment,
+        out=args.out or default_out(cfg.rig.name),
+        calib_root=args.calib_root or (args.out / "calib_data" if args.out else Path("calib_data")),
+        sim=sim,
+        fast=args.fast,
+        connect=None if sim else args.connect,
+        can=args.can,
+        arm=args.arm,
+        resume=args.resume,
+        seed=args.seed,
+        tick_s=None if args.rate_hz is None else 1.0 / args.rate_hz,
+        lever=args.lever,
+        vehicle=args.vehicle,
+        plots=not args.no_plots,
+    )
+    from bench.characterize import check_run, plan_for
+
+    check_run(run)
     stop = threading.Event()
     holder: dict[str, Any] = {}
+    bar = _Bar(len(plan_for(cfg, run.experiment).steps()))
     previous = _install_signals(stop, holder)
-    recorder = None
     try:
-        if args.sim:
-            from bench.devices.sim_stand import CellBehaviour
-            from bench.sim_env import open_sim_session
-
-            behaviour = CellBehaviour.lever() if args.lever else None
-            session = open_sim_session(rig, fast=args.fast, tick_s=tick_s, seed=args.seed,
-                                       behaviour=behaviour)  # fmt: skip
-            vehicle, sensor, clock = session.vehicle, session.sensor, session.clock
-            operator: Any = AutoOperator(lambda r: setattr(session.stand.cells, "mounted_rotor", r))
-            arm = True  # the simulated stand: nothing spins
-        else:
-            from bench.clock import WallClock
-            from bench.devices.can_loadcell import CanLoadCells
-            from flight.link import open_vehicle
-
-            vehicle = open_vehicle(args.connect)
-            vehicle.connect()
-            clock = WallClock()
-            sensor = CanLoadCells(rig, None, clock, channel=args.can)
-            operator = _ConsoleOperator()
-            arm = args.arm
-        recorder = _open_recorder(out, rig, plan, args)
-        bar = _progress_bar(len(plan.steps()), args)
-        runner = StandRunner(
-            rig, plan, vehicle, sensor, clock, journal,
-            operator=operator, recorder=recorder, csv_path=out / "samples.csv",
-            config=RunnerConfig(tick_s=tick_s, arm=arm,
-                                hold_tick_s=FAST_HOLD_TICK_S if args.fast else None,
-                                offboard_loss_s=SIM_OFFBOARD_LOSS_S if args.sim else None),
-            stop=stop, on_progress=bar.update,
+        result, summary = run_stand(
+            cfg, run, _ConsoleOperator(), stop=stop,
+            on_runner=lambda r: holder.update(runner=r), on_progress=bar.update,
         )  # fmt: skip
-        holder["runner"] = runner
-        if stop.is_set():
-            runner.request_stop()
-        try:
-            result = runner.run()
-        except KeyboardInterrupt:
-            result = runner.last_result
-        bar.close()
     finally:
+        bar.close()
         _restore_signals(previous)
-        if recorder is not None:
-            recorder.close()
-        journal.close()
-        if session is not None:
-            session.close()
-        elif "sensor" in locals():
-            sensor.close()
-            vehicle.close()
-    summary = _summarize(result, out, plan)
-    code = {"completed": 0, "interrupted": 130}.get(result.status, 3)
-    if result.status == "completed":
-        summary.update(_fit_and_write(out / "run.mcap", rig.name, out, calib_root, args))
     if args.json:
         print(json.dumps(summary))
     else:
         _print_summary(summary)
-    return code
+    return {"completed": 0, "interrupted": 130}.get(result.status, 3)
 
 
 def _install_signals(stop: threading.Event, holder: dict[str, Any]) -> dict[int, Any]:
@@ -363,26 +304,11 @@ def _restore_signals(previous: dict[int, Any]) -> None:
         signal.signal(sig, h)
 
 
-def _open_recorder(out: Path, rig: Any, plan: Any, args: argparse.Namespace) -> Any:
-    from flight.log.recorder import Recorder
-
-    path = out / "run.mcap"
-    if path.exists():  # resumed run: keep the old log next to the new one
-        n = 1
-        while (out / f"run.{n}.mcap").exists():
-            n += 1
-        path.rename(out / f"run.{n}.mcap")
-    attachments = {Path(rig.source).name: Path(rig.source).read_bytes()}
-    meta = {"config": {"rig": rig.name, "plan": plan.name, "fingerprint": plan.fingerprint(),
-                       "sim": bool(args.sim), "fast": bool(args.fast)}}  # fmt: skip
-    return Recorder(path, "bench", meta, attachments)
-
-
 class _Bar:
-    def __init__(self, total: int, quiet: bool) -> None:
+    def __init__(self, total: int) -> None:
         from tqdm import tqdm
 
-        self._bar = tqdm(total=total, file=sys.stderr, unit="step", disable=None if not quiet else None,
+        self._bar = tqdm(total=total, file=sys.stderr, unit="step", disable=None,
                          dynamic_ncols=True, mininterval=0.2)  # fmt: skip
 
     def update(self, p: Any) -> None:
@@ -396,88 +322,6 @@ class _Bar:
 
     def close(self) -> None:
         self._bar.close()
-
-
-def _progress_bar(total: int, args: argparse.Namespace) -> _Bar:
-    return _Bar(total, bool(args.json))
-
-
-def _summarize(result: Any, out: Path, plan: Any) -> dict[str, Any]:
-    return {
-        "status": result.status,
-        "reason": result.reason,
-        "plan": plan.name,
-        "steps": result.steps_total,
-        "steps_done": result.steps_done,
-        "points": len(result.results),
-        "out": str(out),
-        "journal": str(out / "journal.jsonl"),
-        "log": str(out / "run.mcap"),
-        "csv": str(out / "samples.csv"),
-        "wall_s": round(result.wall_s, 3),
-        "run_s": round(result.run_s, 3),
-        "overhead_per_step_ms": round(1e3 * result.overhead_per_step_s, 3)
-        if result.executed_steps
-        else None,
-        "zero_latency_s": result.zero_latency_s,
-        "suspensions": result.suspensions,
-    }
-
-
-def _fit_and_write(
-    log: Path, rig_name: str, out: Path, calib_root: Path, args: argparse.Namespace
-) -> dict[str, Any]:
-    from bench.calib_file import write_calibration
-    from bench.fitting.geometry import arms_from_vehicle
-    from bench.fitting.maps import fit_stand
-    from bench.runlog import read_results
-    from flight.log.recorder import software_version
-
-    journal = out / "journal.jsonl"
-    results, _ = read_results(journal)  # the journal holds every sample, resumed ones included
-    params = None
-    if getattr(args, "vehicle", None):
-        from flight.model.params import load_vehicle
-
-        params = load_vehicle(args.vehicle)
-    fit = fit_stand(results, arms_from_vehicle(params))
-    # a resumed run's MCAP holds only the last part; its journal holds every sample
-    source = log if log.exists() and not getattr(args, "resume", False) else journal
-    path = write_calibration(fit, rig_name, calib_root, source, software_version())
-    summary: dict[str, Any] = {"calib_file": str(path), "maps": _maps_summary(fit)}
-    if not getattr(args, "no_plots", False):
-        summary["plots"] = _plots(fit, out)
-    return summary
-
-
-def _maps_summary(fit: Any) -> dict[str, Any]:
-    from bench.fitting.maps import deviation_from_thesis
-
-    out = {}
-    for k, m in fit.inverse.items():
-        dev = deviation_from_thesis(m, k)
-        out[k] = {
-            "input": m.input,
-            "coefficients": list(m.coefficients),
-            "valid_range": list(m.valid_range),
-            "monotonic_range": list(m.monotonic_range),
-            "residual_rms": m.residual_rms,
-            "r2": m.r2,
-            "max_dev_from_thesis_u": dev["raw"],
-            "max_dev_from_thesis_anchored_u": dev["anchored"],
-            "hysteresis": fit.data[k].hysteresis,
-        }
-    return out
-
-
-def _plots(fit: Any, out: Path) -> list[str]:
-    from bench.fitting.plots import plot_manufacturer, plot_maps
-
-    shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "props"
-    paths = [str(plot_maps(fit, out / "maps.png", "Fig. 4.5 a-d: fitted maps"))]
-    if shared.is_dir():
-        paths.append(str(plot_manufacturer(fit, shared, out / "manufacturer.png")))
-    return paths
 
 
 def _print_summary(s: dict[str, Any]) -> None:
@@ -497,40 +341,15 @@ def _print_summary(s: dict[str, Any]) -> None:
         print(f"  plot: {p}")
 
 
-# ----- fit -----------------------------------------------------------------------------------
+# ----- fit, tare, calibrate -----------------------------------------------------------------
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
-    from bench.runlog import read_results
+    from bench.characterize import refit
 
-    results, meta = read_results(args.log)
-    rig = args.rig or meta.get("config.rig") or meta.get("rig") or "unknown-rig"
-    rig = json.loads(rig) if rig.startswith('"') else rig
-    out = args.out or args.log.parent
-    calib_root = args.calib_root or Path("calib_data")
-    from bench.calib_file import write_calibration
-    from bench.fitting.geometry import arms_from_vehicle
-    from bench.fitting.maps import fit_stand
-    from flight.log.recorder import software_version
-
-    params = None
-    if args.vehicle:
-        from flight.model.params import load_vehicle
-
-        params = load_vehicle(args.vehicle)
-    fit = fit_stand(results, arms_from_vehicle(params))
-    path = write_calibration(fit, rig, calib_root, args.log, software_version())
-    summary = {
-        "calib_file": str(path),
-        "points": len(results),
-        "maps": _maps_summary(fit),
-        "plots": _plots(fit, out),
-        "status": "completed",
-        "steps_done": len(results),
-        "steps": len(results),
-        "wall_s": 0.0,
-        "out": str(out),
-    }
+    summary = refit(
+        args.log, rig=args.rig, out=args.out, calib_root=args.calib_root, vehicle=args.vehicle
+    )
     if args.json:
         print(json.dumps(summary))
     else:
@@ -538,116 +357,31 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     return 0
 
 
-# ----- tare / calibrate -------------------------------------------------------------------------
-
-
-def _cells_session(args: argparse.Namespace) -> tuple[Any, Any, Any]:
-    """(rig, sensor, cleanup) for tare/calibrate: simulated cells at rest, or the rig's bus."""
-    from bench.clock import WallClock
-    from bench.devices.can_loadcell import CanLoadCells
-    from bench.rig import load_rig
-
-    rig = load_rig(args.rig)
-    if args.sim:
-        import can
-        import numpy as np
-
-        from bench.devices.sim_stand import SimStand
-
-        name = f"qrbp-tare-{id(args)}"
-        tx, rx = (
-            can.Bus(interface="virtual", channel=name),
-            can.Bus(interface="virtual", channel=name),
-        )
-        masses = {"kg": 0.0}
-
-        def truth() -> tuple[Any, Any]:
-            return np.full(rig.rotors, masses["kg"] * 9.80665), np.zeros(rig.rotors)
-
-        stand = SimStand(rig, truth, tx)
-        stand.start()
-        sensor = CanLoadCells(rig, rx, WallClock())
-
-        def cleanup() -> None:
-            stand.stop()
-            sensor.close()
-            tx.shutdown()
-            rx.shutdown()
-
-        args._sim_masses = masses
-        return rig, sensor, cleanup
-    sensor = CanLoadCells(rig, None, WallClock(), channel=args.can)
-    return rig, sensor, sensor.close
-
-
-def _mean_counts(sensor: Any, duration_s: float) -> dict[str, float]:
-    import numpy as np
-
-    counts: dict[str, list[int]] = {}
-    end = time.monotonic() + duration_s
-    while time.monotonic() < end:
-        for r in sensor.poll():
-            counts.setdefault(r.cell, []).append(r.counts)
-        time.sleep(0.01)
-    sensor.check()
-    return {k: float(np.mean(v)) for k, v in counts.items()}
-
-
 def _cmd_tare(args: argparse.Namespace) -> int:
-    from bench.devices.can_loadcell import tared
-    from bench.devices.cell_calibration import CellCalibration, save_cell_calibration
+    from bench.cells import tare
 
-    rig, sensor, cleanup = _cells_session(args)
-    try:
-        means = _mean_counts(sensor, args.duration)
-    finally:
-        cleanup()
-    out = args.out or Path("calib_data") / rig.name / "cells"
-    written = {}
-    for cell in rig.cells:
-        if cell.name not in means:
-            raise QrbpError(f"cell {cell.name}: no readings during tare")
-        t = tared(cell, means[cell.name])
-        cal = CellCalibration(
-            cell.name, t.newton_per_count, t.zero_counts, (), (), (means[cell.name],)
-        )
-        written[cell.name] = str(save_cell_calibration(cal, out / f"{cell.name}.json"))
-    result = {"rig": rig.name, "zero_counts": {k: round(v, 1) for k, v in means.items()},
-              "files": written}  # fmt: skip
-    print(json.dumps(result) if args.json else "\n".join(f"{k}: zero {v:.1f} counts"
-                                                         for k, v in means.items()))  # fmt: skip
+    result = tare(args.rig, args.can, args.duration, args.out)
+    zero = result["zero_counts"]
+    print(json.dumps(result) if args.json else
+          "\n".join(f"{k}: zero {v:.1f} counts" for k, v in zero.items()))  # fmt: skip
     return 0
 
 
+def _prompt_weight(cell: str) -> Any:
+    def prompt(kg: float) -> None:
+        print(f"put {kg} kg on {cell} and press Enter", file=sys.stderr)
+        sys.stdin.readline()
+
+    return prompt
+
+
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from bench.devices.cell_calibration import fit_known_weights, save_cell_calibration
+    from bench.cells import calibrate_cell
 
     masses = _floats(args.masses, "masses") or ()
-    rig, sensor, cleanup = _cells_session(args)
-    if args.cell not in {c.name for c in rig.cells}:
-        cleanup()
-        raise ConfigError(
-            f"cell {args.cell!r} not in rig {rig.name}: {[c.name for c in rig.cells]}"
-        )
-    counts = []
-    try:
-        for m in masses:
-            if args.sim:
-                args._sim_masses["kg"] = m
-                time.sleep(0.05)
-                sensor.poll()
-            else:
-                print(f"put {m} kg on {args.cell} and press Enter", file=sys.stderr)
-                sys.stdin.readline()
-            counts.append(_mean_counts(sensor, args.duration)[args.cell])
-    finally:
-        cleanup()
-    cal = fit_known_weights(args.cell, list(masses), counts)
-    out = args.out or Path("calib_data") / rig.name / "cells"
-    path = save_cell_calibration(cal, out / f"{args.cell}.json")
-    res = {"cell": args.cell, "newton_per_count": cal.newton_per_count,
-           "zero_counts": cal.zero_counts, "residual_rms_n": cal.residual_rms_n, "file": str(path)}  # fmt: skip
+    res = calibrate_cell(args.rig, args.cell, masses, args.can, args.duration, args.out,
+                         _prompt_weight(args.cell))  # fmt: skip
     print(json.dumps(res) if args.json else
-          f"{args.cell}: {cal.newton_per_count:.6g} N/count, zero {cal.zero_counts}, "
-          f"residual RMS {cal.residual_rms_n:.4f} N -> {path}")  # fmt: skip
+          f"{args.cell}: {res['newton_per_count']:.6g} N/count, zero {res['zero_counts']}, "
+          f"residual RMS {res['residual_rms_n']:.4f} N -> {res['file']}")  # fmt: skip
     return 0

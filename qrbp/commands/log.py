@@ -33,7 +33,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``info``/``plot``/``export``/``compare`` sub-commands."""
     parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
-    sub = parser.add_subparsers(dest="log_command", metavar="SUBCOMMAND", required=True)
+    sub = parser.add_subparsers(
+        dest="log_command", metavar="SUBCOMMAND", required=True, help="what to do with the log"
+    )
 
     def add(name: str, help: str) -> argparse.ArgumentParser:
         return sub.add_parser(name, help=help, epilog=EPILOG, formatter_class=options.HelpFormatter)

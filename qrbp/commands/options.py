@@ -80,6 +80,7 @@ class _Deprecated(argparse.Action):
         self.replacement = replacement
         self.fixed = fixed
         self.convert = convert
+        self._noted: list[argparse.Namespace] = []  # parses told (a repeated option: one note)
 
     def __call__(
         self,
@@ -88,10 +89,12 @@ class _Deprecated(argparse.Action):
         values: Any,
         option_string: str | None = None,
     ) -> None:
-        print(
-            f"qrbp: note: {option_string} is deprecated; use {self.replacement}",
-            file=sys.stderr,
-        )
+        if not any(told is namespace for told in self._noted):
+            self._noted.append(namespace)
+            print(
+                f"qrbp: note: {option_string} is deprecated; use {self.replacement}",
+                file=sys.stderr,
+            )
         value = self.fixed if self.fixed is not None else values
         if self.convert is not None:
             try:

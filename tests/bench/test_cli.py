@@ -38,7 +38,9 @@ def qrbp(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def fast_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("fast") / "run"
-    r = qrbp("bench", "characterize", "--sim", "--fast", "--out", str(out), "--json", *GRID)
+    r = qrbp(
+        "bench", "characterize", "--connect", "sim:", "--fast", "--out", str(out), "--json", *GRID
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     return out, json.loads(r.stdout)
 
@@ -91,7 +93,7 @@ def test_dry_run_and_errors() -> None:
     r = qrbp("bench", "dry-run", "--rig", "nosuchrig")
     assert r.returncode == 2 and "nosuchrig" in r.stderr and "Traceback" not in r.stderr
     r = qrbp("bench", "thrust", "--fast", "--out", "x")
-    assert r.returncode == 2 and "--fast needs --sim" in r.stderr
+    assert r.returncode == 2 and "--fast needs --connect sim:" in r.stderr
 
 
 @pytest.mark.slow
@@ -111,6 +113,8 @@ def test_sigint_zeroes_and_resume_finishes_same_fit(fast_run, tmp_path) -> None:
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr[-2000:]
+    # the retired spelling still works, with one note
+    assert stderr.count("qrbp: note: --sim is deprecated; use --connect sim:") == 1
     doc = json.loads(stdout)
     assert doc["status"] == "interrupted"
     assert doc["zero_latency_s"] is not None and doc["zero_latency_s"] <= 0.25
@@ -123,7 +127,7 @@ def test_sigint_zeroes_and_resume_finishes_same_fit(fast_run, tmp_path) -> None:
         for _s, _c, msg in make_reader(fh).iter_messages(topics=["/command"]):
             last = json.loads(msg.data)
     assert last is not None and last["u"] == [0.0, 0.0, 0.0, 0.0]
-    r = qrbp("bench", "characterize", "--sim", "--fast", "--resume", "--out", str(out), "--json",
+    r = qrbp("bench", "characterize", "--connect", "sim:", "--fast", "--resume", "--out", str(out), "--json",
              *GRID)  # fmt: skip
     assert r.returncode == 0, r.stderr[-2000:]
     resumed = json.loads(r.stdout)
@@ -139,7 +143,7 @@ def test_sigint_zeroes_and_resume_finishes_same_fit(fast_run, tmp_path) -> None:
 @pytest.mark.slow
 def test_two_processes_like_hardware(tmp_path) -> None:
     sim = subprocess.Popen(
-        [sys.executable, "-m", "qrbp", "sim", "--stand", "thrust", "--url", "udpin:127.0.0.1:0",
+        [sys.executable, "-m", "qrbp", "sim", "--stand", "thrust", "--connect", "udpin:127.0.0.1:0",
          "--can", "socketcand:127.0.0.1:0", "--json", "--duration", "120"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
     )  # fmt: skip

@@ -17,7 +17,7 @@ QRBP = [sys.executable, "-m", "qrbp"]
 @pytest.mark.slow
 def test_qrbp_sim_serves_a_vehicle_and_stops_cleanly_on_ctrl_c() -> None:
     proc = subprocess.Popen(
-        [*QRBP, "sim", "--url", "udpin:127.0.0.1:0", "--speed", "2", "--json"],
+        [*QRBP, "sim", "--connect", "udpin:127.0.0.1:0", "--sim-speed", "2", "--json"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -45,15 +45,15 @@ def test_qrbp_sim_serves_a_vehicle_and_stops_cleanly_on_ctrl_c() -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--url", "udp:1.2.3.4:5"], "unknown scheme"),
+        (["--connect", "udp:1.2.3.4:5"], "unknown scheme"),
         (["--signing-key", "1234"], "signing key"),
-        (["--speed", "0"], "speed"),
+        (["--sim-speed", "0"], "--sim-speed"),
         (["--can", "socketcand:127.0.0.1:1"], "--stand thrust"),
     ],
 )
 def test_qrbp_sim_bad_input_is_one_line(args: list[str], message: str) -> None:
     result = subprocess.run(
-        [*QRBP, "sim", "--duration", "0.1", "--url", "udpin:127.0.0.1:0", *args],
+        [*QRBP, "sim", "--duration", "0.1", "--connect", "udpin:127.0.0.1:0", *args],
         capture_output=True,
         text=True,
         timeout=60,

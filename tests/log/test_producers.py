@@ -62,7 +62,8 @@ def test_bench_run_log(tmp_path: Path) -> None:
     proc = qrbp(
         "bench",
         "thrust",
-        "--sim",
+        "--connect",
+        "sim:",
         "--fast",
         "--thrust-u1",
         "0.2,0.4",

@@ -1,0 +1,348 @@
+"""One stand run end to end (Algorithms 4.2.1-4.2.4): plan, run on the stand, fit, write the maps.
+
+``qrbp bench characterize|thrust|mx|my|mz`` and ``qrbp bench fit`` call these functions; the
+ground station and scripts can call them the same way. A run folder holds ``journal.jsonl`` (every
+sample, resumable), ``run.mcap``, ``samples.csv``, the plots and, by default, ``calib_data/``.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from bench.calib_file import write_calibration
+from bench.fitting.geometry import arms_from_vehicle
+from bench.fitting.maps import deviation_from_thesis, fit_stand
+from bench.journal import Journal
+from bench.plans.stand import (
+    PlanTiming,
+    StandConfig,
+    StandGrids,
+    characterization_plan,
+    experiment_plan,
+)
+from bench.rig import load_rig
+from bench.runlog import read_results
+from flight.errors import ConfigError
+
+FAST_TICK_S = 0.05
+"""Runner tick of the simulated stand in simulated time: each tick is one lockstep setpoint
+(20 Hz of simulated time, well above PX4's 2 Hz offboard minimum; 2.5 rotor time constants)."""
+TICK_S = 0.01
+"""Runner tick on the wall clock (hardware, or the simulated stand in real time)."""
+SIM_OFFBOARD_LOSS_S = 3.0
+"""COM_OF_LOSS_T on the simulated vehicle: the offboard-loss failsafe runs on the wall clock, and
+a starved CI machine can pause this process for more than PX4's 1 s (hardware keeps 1 s)."""
+FAST_HOLD_TICK_S = 0.2
+"""In simulated time, holds advance the lockstep model 0.2 s per setpoint (checks every 0.2 s of
+simulated time, below the 0.25 s stale limit)."""
+PROPS_DIR = Path(__file__).resolve().parents[1] / "tests" / "data" / "props"
+"""The manufacturer's propeller tables (``docs/data-sources.md``): the maps are plotted against
+them when the folder is there (a source checkout)."""
+
+EXPERIMENTS = ("thrust", "mx", "my", "mz")
+"""One experiment of the characterization; None means all four in order."""
+
+
+@dataclass(frozen=True)
+class Grids:
+    """Overrides of the thesis's grids (None: the thesis's), sweep directions, and timing."""
+
+    thrust_u1: tuple[float, ...] | None = None
+    moment_u1: tuple[float, ...] | None = None
+    u2: tuple[float, ...] | None = None
+    u3: tuple[float, ...] | None = None
+    u4: tuple[float, ...] | None = None
+    directions: tuple[str, ...] = ("up", "down")
+    settle_s: float | None = None
+    average_s: float | None = None
+
+
+def stand_config(rig_name: str, grids: Grids, cells: list[Path] | None = None) -> StandConfig:
+    """The rig (with its cell calibrations and timing overrides) and the grids of a plan."""
+    rig = load_rig(rig_name)
+    if cells:
+        from bench.devices.cell_calibration import apply_cell_calibrations
+
+        rig = apply_cell_calibrations(rig, list(cells))
+    if not grids.directions or any(d not in ("up", "down") for d in grids.directions):
+        raise ConfigError(
+            f"--directions {','.join(grids.directions)!r}: expected up,down or up or down"
+        )
+    changes: dict[str, Any] = {"directions": grids.directions}
+    for name in ("thrust_u1", "moment_u1", "u2", "u3", "u4"):
+        value = getattr(grids, name)
+        if value is not None:
+            changes[name] = value
+    timing = None
+    if grids.settle_s is not None or grids.average_s is not None:
+        timing = PlanTiming(
+            grids.settle_s if grids.settle_s is not None else rig.timing.settle_s,
+            grids.average_s if grids.average_s is not None else rig.timing.average_s,
+        )
+        rig = rig.with_timing(
+            replace(rig.timing, settle_s=timing.settle_s, average_s=timing.average_s)
+        )
+    return StandConfig(rig, replace(StandGrids(), **changes), timing)
+
+
+def plan_for(cfg: StandConfig, experiment: str | None) -> Any:
+    """Algorithms 4.2.1-4.2.4 in order (``None``) or one of them."""
+    return characterization_plan(cfg) if experiment is None else experiment_plan(cfg, experiment)
+
+
+@dataclass(frozen=True)
+class StandRun:
+    """Where and how a stand run happens."""
+
+    experiment: str | None
+    out: Path
+    calib_root: Path
+    sim: bool = False
+    """In-process simulated stand and vehicle (nothing spins; no consent needed)."""
+    fast: bool = False
+    """With ``sim``: simulated time, lockstep (no waiting)."""
+    connect: str | None = None
+    can: str | None = None
+    arm: bool = False
+    resume: bool = False
+    seed: int = 0
+    tick_s: float | None = None
+    lever: bool = False
+    vehicle: Path | None = None
+    plots: bool = True
+
+
+def check_run(run: StandRun) -> None:
+    if run.fast and not run.sim:
+        raise ConfigError(
+            "--fast needs --connect sim: (simulated time only exists on the simulated stand)"
+        )
+    if not run.sim and not run.connect:
+        raise ConfigError("give --connect URL (vehicle) or --connect sim: (simulated stand)")
+
+
+def tick_for(run: StandRun) -> float:
+    if run.tick_s is not None:
+        return run.tick_s
+    return FAST_TICK_S if run.fast else TICK_S
+
+
+def run_stand(
+    cfg: StandConfig,
+    run: StandRun,
+    operator: Any,
+    *,
+    stop: threading.Event,
+    on_runner: Callable[[Any], None] = lambda runner: None,
+    on_progress: Callable[[Any], None] | None = None,
+) -> tuple[Any, dict[str, Any]]:
+    """Run the plan on the stand (the runner always ends zeroed and disarmed), then fit.
+
+    ``operator`` answers the plan's prompts on hardware (the simulated stand mounts the rotors
+    itself); ``on_runner`` receives the runner once it exists (to stop it from a signal handler).
+    Returns (the runner's result, the JSON summary with the calibration file and the maps).
+    """
+    from bench.runner import AutoOperator, RunnerConfig, StandRunner, journal_header
+
+    check_run(run)
+    rig = cfg.rig
+    plan = plan_for(cfg, run.experiment)
+    run.out.mkdir(parents=True, exist_ok=True)
+    journal = _journal(run, journal_header(rig, plan))
+    tick_s = tick_for(run)
+    session = sensor = vehicle = recorder = None
+    try:
+        if run.sim:
+            from bench.devices.sim_stand import CellBehaviour
+            from bench.sim_env import open_sim_session
+
+            behaviour = CellBehaviour.lever() if run.lever else None
+            session = open_sim_session(rig, fast=run.fast, tick_s=tick_s, seed=run.seed,
+                                       behaviour=behaviour)  # fmt: skip
+            vehicle, sensor, clock = session.vehicle, session.sensor, session.clock
+            stand = session.stand
+            operator = AutoOperator(lambda r: setattr(stand.cells, "mounted_rotor", r))
+            arm = True  # the simulated stand: nothing spins
+        else:
+            from bench.clock import WallClock
+            from bench.devices.can_loadcell import CanLoadCells
+            from flight.link import open_vehicle
+
+            vehicle = open_vehicle(run.connect)
+            vehicle.connect()
+            clock = WallClock()
+            sensor = CanLoadCells(rig, None, clock, channel=run.can)
+            arm = run.arm
+        recorder = _open_recorder(run, rig, plan)
+        runner = StandRunner(
+            rig, plan, vehicle, sensor, clock, journal,
+            operator=operator, recorder=recorder, csv_path=run.out / "samples.csv",
+            config=RunnerConfig(tick_s=tick_s, arm=arm,
+                                hold_tick_s=FAST_HOLD_TICK_S if run.fast else None,
+                                offboard_loss_s=SIM_OFFBOARD_LOSS_S if run.sim else None),
+            stop=stop, on_progress=on_progress,
+        )  # fmt: skip
+        on_runner(runner)
+        if stop.is_set():
+            runner.request_stop()
+        try:
+            result = runner.run()
+        except KeyboardInterrupt:
+            result = runner.last_result
+    finally:
+        if recorder is not None:
+            recorder.close()
+        journal.close()
+        if session is not None:
+            session.close()
+        else:
+            if sensor is not None:
+                sensor.close()
+            if vehicle is not None:
+                vehicle.close()
+    summary = summarize(result, run.out, plan)
+    if result.status == "completed":
+        summary.update(fit_run(run.out, rig.name, run.calib_root, run))
+    return result, summary
+
+
+def _journal(run: StandRun, header: dict[str, Any]) -> Journal:
+    path = run.out / "journal.jsonl"
+    if not run.resume:
+        return Journal.create(path, header)
+    if not path.exists():
+        raise ConfigError(f"--resume: no journal at {path}")
+    return Journal.resume(path, {k: header[k] for k in ("rig", "plan", "fingerprint")})
+
+
+def _open_recorder(run: StandRun, rig: Any, plan: Any) -> Any:
+    from flight.log.recorder import Recorder
+
+    path = run.out / "run.mcap"
+    if path.exists():  # resumed run: keep the old log next to the new one
+        n = 1
+        while (run.out / f"run.{n}.mcap").exists():
+            n += 1
+        path.rename(run.out / f"run.{n}.mcap")
+    attachments = {Path(rig.source).name: Path(rig.source).read_bytes()}
+    meta = {"config": {"rig": rig.name, "plan": plan.name, "fingerprint": plan.fingerprint(),
+                       "sim": run.sim, "fast": run.fast}}  # fmt: skip
+    return Recorder(path, "bench", meta, attachments)
+
+
+def summarize(result: Any, out: Path, plan: Any) -> dict[str, Any]:
+    """The run's JSON summary (``qrbp bench ... --json``)."""
+    return {
+        "status": result.status,
+        "reason": result.reason,
+        "plan": plan.name,
+        "steps": result.steps_total,
+        "steps_done": result.steps_done,
+        "points": len(result.results),
+        "out": str(out),
+        "journal": str(out / "journal.jsonl"),
+        "log": str(out / "run.mcap"),
+        "csv": str(out / "samples.csv"),
+        "wall_s": round(result.wall_s, 3),
+        "run_s": round(result.run_s, 3),
+        "overhead_per_step_ms": round(1e3 * result.overhead_per_step_s, 3)
+        if result.executed_steps
+        else None,
+        "zero_latency_s": result.zero_latency_s,
+        "suspensions": result.suspensions,
+    }
+
+
+def _fit(results: Any, vehicle: Path | None) -> Any:
+    params = None
+    if vehicle is not None:
+        from flight.model.params import load_vehicle
+
+        params = load_vehicle(vehicle)
+    return fit_stand(results, arms_from_vehicle(params))
+
+
+def fit_run(out: Path, rig_name: str, calib_root: Path, run: StandRun) -> dict[str, Any]:
+    """Fit the maps from a finished run's journal and write the calibration file (and plots)."""
+    from flight.log.recorder import software_version
+
+    journal = out / "journal.jsonl"
+    results, _ = read_results(journal)  # the journal holds every sample, resumed ones included
+    fit = _fit(results, run.vehicle)
+    log = out / "run.mcap"
+    # a resumed run's MCAP holds only the last part; its journal holds every sample
+    source = log if log.exists() and not run.resume else journal
+    path = write_calibration(fit, rig_name, calib_root, source, software_version())
+    summary: dict[str, Any] = {"calib_file": str(path), "maps": maps_summary(fit)}
+    if run.plots:
+        summary["plots"] = plots(fit, out)
+    return summary
+
+
+def refit(
+    log: Path,
+    *,
+    rig: str | None = None,
+    out: Path | None = None,
+    calib_root: Path = Path("calib_data"),
+    vehicle: Path | None = None,
+) -> dict[str, Any]:
+    """Refit the maps from a run log (.mcap) or journal (.jsonl); write a new calibration file."""
+    from flight.log.recorder import software_version
+
+    results, meta = read_results(log)
+    rig_name = rig or meta.get("config.rig") or meta.get("rig") or "unknown-rig"
+    rig_name = json.loads(rig_name) if rig_name.startswith('"') else rig_name
+    out = out or log.parent
+    fit = _fit(results, vehicle)
+    path = write_calibration(fit, rig_name, calib_root, log, software_version())
+    return {
+        "calib_file": str(path),
+        "points": len(results),
+        "maps": maps_summary(fit),
+        "plots": plots(fit, out),
+        "status": "completed",
+        "steps_done": len(results),
+        "steps": len(results),
+        "wall_s": 0.0,
+        "out": str(out),
+    }
+
+
+def maps_summary(fit: Any) -> dict[str, Any]:
+    """Each fitted inverse map: coefficients, ranges, fit quality, deviation from the thesis."""
+    out = {}
+    for k, m in fit.inverse.items():
+        dev = deviation_from_thesis(m, k)
+        out[k] = {
+            "input": m.input,
+            "coefficients": list(m.coefficients),
+            "valid_range": list(m.valid_range),
+            "monotonic_range": list(m.monotonic_range),
+            "residual_rms": m.residual_rms,
+            "r2": m.r2,
+            "max_dev_from_thesis_u": dev["raw"],
+            "max_dev_from_thesis_anchored_u": dev["anchored"],
+            "hysteresis": fit.data[k].hysteresis,
+        }
+    return out
+
+
+def plots(fit: Any, out: Path) -> list[str]:
+    """Fig. 4.5 a-d of the fitted maps, and against the manufacturer's tables when present."""
+    from bench.fitting.plots import plot_manufacturer, plot_maps
+
+    paths = [str(plot_maps(fit, out / "maps.png", "Fig. 4.5 a-d: fitted maps"))]
+    if PROPS_DIR.is_dir():
+        paths.append(str(plot_manufacturer(fit, PROPS_DIR, out / "manufacturer.png")))
+    return paths
+
+
+def default_out(rig_name: str) -> Path:
+    return Path("runs") / f"bench-{rig_name}-{time.strftime('%Y%m%dT%H%M%S')}"

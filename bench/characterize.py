@@ -92,8 +92,12 @@ def stand_config(rig_name: str, grids: Grids, cells: list[Path] | None = None) -
 
 
 def plan_for(cfg: StandConfig, experiment: str | None) -> Any:
-    """Algorithms 4.2.1-4.2.4 in order (``None``) or one of them."""
-    return characterization_plan(cfg) if experiment is None else experiment_plan(cfg, experiment)
+    """Algorithms 4.2.1-4.2.4 in order (``None``) or one of them (:data:`EXPERIMENTS`)."""
+    if experiment is None:
+        return characterization_plan(cfg)
+    if experiment not in EXPERIMENTS:
+        raise ConfigError(f"experiment {experiment!r}: expected one of {', '.join(EXPERIMENTS)}")
+    return experiment_plan(cfg, experiment)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -174,6 +178,7 @@ def run_stand(
             from bench.devices.can_loadcell import CanLoadCells
             from flight.link import open_vehicle
 
+            assert run.connect is not None  # check_run refused a run without one
             vehicle = open_vehicle(run.connect)
             vehicle.connect()
             clock = WallClock()

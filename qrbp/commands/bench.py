@@ -152,7 +152,7 @@ def _run_args(p: argparse.ArgumentParser) -> None:
                    help="CAN channel of the cells (default: the rig's can.channel)")  # fmt: skip
     options.arm(p, help="consent to arm: the props will spin")
     options.output(p, out_help="run folder (default: runs/bench-RIG-TIME)", metavar="DIR")
-    p.add_argument("--calib-root", type=Path, default=None,
+    p.add_argument("--calib-root", type=Path, default=None, metavar="DIR",
                    help="where calibration files go (default: OUT/calib_data with --out, else calib_data)")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue the run journaled in --out")
     p.add_argument("--cells", type=Path, nargs="*", default=[], metavar="FILE",

@@ -129,6 +129,7 @@ def deprecated(
     ``convert``: turns the old argument into the canonical value (``--tick S`` -> ``1/S`` Hz).
     """
     metavar = None if fixed is not None else canonical.metavar
+    typed: dict[str, Any] = {} if fixed is not None else {"type": str}
     return parser.add_argument(  # type: ignore[no-any-return]
         old,
         action=_Deprecated,
@@ -139,7 +140,7 @@ def deprecated(
         fixed=fixed,
         convert=convert,
         metavar=metavar,
-        type=str if fixed is None else None,
+        **typed,
     )
 
 

@@ -8,20 +8,20 @@
   weight), cruise ``cruise_s`` wing-borne, decelerate back to hover (back to quadcopter mode), hold,
   descend. The thesis never reached this (its forward flight stopped at about 30 deg of pitch).
 
-Angles are the thesis's (phi about x^J, theta the pitch, psi about z^J). Registered in
-:mod:`flight.trajectory.profiles` on import.
+Angles are the thesis's (phi about x^J, theta the pitch, psi about z^J). Listed in
+:data:`FIXTURE_PROFILES`, which :mod:`flight.trajectory.profiles` adds to its registry.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from flight.errors import ConfigError
-from flight.trajectory.profiles import register_profile
-from flight.types import Setpoint
+from flight.types import Setpoint, Trajectory
 
 #: eq. 4.8
 SINE_AMPLITUDE_RAD = 1.0472
@@ -180,12 +180,18 @@ def transition(
     )
 
 
-register_profile(
-    "pendulum-balance", pendulum_balance, "stand: balance at theta = pi/2, position off (eq. 4.7)"
-)
-register_profile(
-    "pendulum-sine", pendulum_sine, "stand: phi = 60 deg sin(0.628 t), theta = pi/2 (eq. 4.8)"
-)
-register_profile(
-    "transition", transition, "climb 10 m, quad -> biplane, 14 s wing-borne at 16 m/s, back, land"
-)
+#: name -> (builder, one-line help); :mod:`flight.trajectory.profiles` adds them to its registry.
+FIXTURE_PROFILES: dict[str, tuple[Callable[..., Trajectory], str]] = {
+    "pendulum-balance": (
+        pendulum_balance,
+        "stand: balance at theta = pi/2, position off (eq. 4.7)",
+    ),
+    "pendulum-sine": (
+        pendulum_sine,
+        "stand: phi = 60 deg sin(0.628 t), theta = pi/2 (eq. 4.8)",
+    ),
+    "transition": (
+        transition,
+        "climb 10 m, quad -> biplane, 14 s wing-borne at 16 m/s, back, land",
+    ),
+}

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from flight.errors import ConfigError
+from flight.trajectory.fixture_profiles import FIXTURE_PROFILES
 from flight.trajectory.piecewise import PiecewiseLinearTrajectory, from_segments
 from flight.types import Trajectory
 
@@ -76,6 +77,7 @@ _REGISTRY: dict[str, ProfileSpec] = {
     "forward": ProfileSpec(
         forward_profile, "ascend to 1 m, hold 5 s, step x to 6 m, hold 12 s, descend (Fig. 5.3)"
     ),
+    **{name: ProfileSpec(builder, text) for name, (builder, text) in FIXTURE_PROFILES.items()},
 }
 
 
@@ -84,25 +86,16 @@ def register_profile(name: str, builder: Callable[..., Trajectory], help_text: s
     _REGISTRY[name] = ProfileSpec(builder, help_text)
 
 
-def _load_extensions() -> None:
-    # The fixture and transition profiles register themselves when their module is imported. It
-    # imports register_profile from here, so it is imported on first use, not at the top.
-    import flight.trajectory.fixture_profiles  # noqa: F401
-
-
 def profile_names() -> list[str]:
-    _load_extensions()
     return sorted(_REGISTRY)
 
 
 def profile_help() -> dict[str, str]:
-    _load_extensions()
     return {name: spec.help for name, spec in sorted(_REGISTRY.items())}
 
 
 def get_profile(name: str, **params: Any) -> Trajectory:
     """Build the profile ``name`` with keyword ``params`` overriding its defaults."""
-    _load_extensions()
     spec = _REGISTRY.get(name)
     if spec is None:
         raise ConfigError(

@@ -99,7 +99,12 @@ def register(parser: argparse.ArgumentParser) -> None:
         _register_fixture(p)  # imports bench.fixtures (scipy.signal: seconds) only when used
     else:
         p.set_defaults(func=lambda args: _fail("bench fixture: parser not loaded"))
-    parser.set_defaults(func=lambda args: (parser.print_help(), 0)[1])
+
+    def show_help(_args: argparse.Namespace) -> int:
+        parser.print_help()
+        return 0
+
+    parser.set_defaults(func=show_help)
 
 
 def _selected_bench_command() -> str | None:
@@ -284,7 +289,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _install_signals(stop: threading.Event, holder: dict[str, Any]) -> dict[int, Any]:
     """SIGINT/SIGTERM stop the runner: it zeroes and disarms on its next tick."""
-    previous = {}
+    previous: dict[int, Any] = {}
 
     def handler(signum: int, frame: Any) -> None:
         runner = holder.get("runner")

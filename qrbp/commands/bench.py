@@ -141,8 +141,8 @@ def _run_args(p: argparse.ArgumentParser) -> None:
     options.connection(
         p,
         default=None,
-        help="sim: (in-process simulated stand and vehicle) or the vehicle's MAVLink URL "
-        "(hardware or qrbp sim)",
+        help="sim: (the simulated stand and vehicle in this process) or the vehicle's MAVLink "
+        "URL (hardware or qrbp sim)",
         backend=False,
         sim_flag=True,
     )

@@ -184,13 +184,10 @@ def connection(
 
 
 def is_sim(url: str | None) -> bool:
-    """Whether a ``--connect`` value names the simulated vehicle (``sim:`` with any options);
-    a malformed URL is refused in one line naming it."""
-    if url is None:
-        return False
-    from flight.link.urls import parse_url
-
-    return parse_url(url).scheme == "sim"
+    """Whether a ``--connect`` value is the bare ``sim:``: the simulated vehicle in this process,
+    stepped directly (``qrbp bench`` and ``qrbp bench fixture``). ``sim:?key=value`` and every
+    other URL go through the link layer over MAVLink, as with a real vehicle."""
+    return url is not None and url.strip() == SIM_URL
 
 
 def serve_links(parser: argparse.ArgumentParser, *, help: str) -> None:

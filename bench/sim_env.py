@@ -81,7 +81,7 @@ class LockstepClock:
 
 @dataclass
 class SimSession:
-    """Everything ``--sim`` builds; :meth:`close` stops it all."""
+    """Everything ``--connect sim:`` builds; :meth:`close` stops it all."""
 
     vehicle: Any
     server: Any

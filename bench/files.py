@@ -1,4 +1,4 @@
-"""Durable file writes: atomic replace and content hashes."""
+"""Durable file writes: atomic replace, content hashes, and a stand fit's calibration file."""
 
 from __future__ import annotations
 
@@ -6,6 +6,10 @@ import hashlib
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from bench.fitting.maps import StandFit
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
@@ -35,3 +39,21 @@ def sha256_file(path: Path) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+def write_fit_calibration(
+    fit: StandFit,
+    rig: str,
+    out_root: Path,
+    source_log: Path | None,
+    software_version: str,
+    stamp: str | None = None,
+) -> Path:
+    """A stand fit written as ``out_root/<rig>/<timestamp>.json`` through the one calibration
+    format (:mod:`flight.calibration`, validated and atomic); returns its path."""
+    from flight.calibration import calibration_document, write_calibration
+
+    doc = calibration_document(
+        fit.inverse, fit.forward, rig, source_log, software_version, fit.hysteresis()
+    )
+    return write_calibration(doc, out_root, stamp)

@@ -21,7 +21,8 @@ import time
 
 import numpy as np
 
-from flight.control import build_controller, load_calibration
+from flight.calibration import load_calibration
+from flight.control import build_controller
 from flight.control.mixer import MixerGeometry, pixhawk_wrench, rotor_thrusts
 from flight.model.params import load_vehicle
 from flight.sim import Simulator

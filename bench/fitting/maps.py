@@ -65,8 +65,10 @@ def fit_map(data: MapData) -> tuple[PolyMap, PolyMap]:
     deg = DEGREE[data.name]
     out = data.name.lower()
     keep = invertible_mask(data)
-    inverse = fit_polymap(data.quantity[keep], data.u[keep], deg, data.quantity_name, out)
-    forward = fit_polymap(data.u, data.quantity, deg, out, data.quantity_name)
+    inverse = fit_polymap(
+        data.quantity[keep], data.u[keep], deg, data.quantity_name, out, name=data.name
+    )
+    forward = fit_polymap(data.u, data.quantity, deg, out, data.quantity_name, name=data.name)
     return inverse, forward
 
 

@@ -21,7 +21,7 @@ from flight.control.controller import (
 from flight.control.gains import GainSet, load_gain_set
 from flight.control.mixer import MixerGeometry
 from flight.control.serialization import from_dict, to_dict
-from flight.control.thrust_maps import Calibration, load_calibration
+from flight.control.thrust_maps import Calibration
 from flight.errors import ConfigError
 from flight.types import ControllerOutput, Setpoint, StateEstimate
 
@@ -33,7 +33,6 @@ __all__ = [
     "MracController",
     "RobustOptions",
     "build_controller",
-    "load_calibration",
     "load_gain_set",
 ]
 
@@ -107,7 +106,12 @@ def build_controller(
     if not (math.isfinite(rate_hz) and RATE_RANGE_HZ[0] <= rate_hz <= RATE_RANGE_HZ[1]):
         raise ConfigError(f"controller rate_hz {rate_hz}: expected 50..400 Hz")
     gains = gain_set if isinstance(gain_set, GainSet) else load_gain_set(gain_set)
-    cal = calibration if isinstance(calibration, Calibration) else load_calibration(calibration)
+    if isinstance(calibration, Calibration):
+        cal = calibration
+    else:
+        from flight.calibration import load_calibration
+
+        cal = load_calibration(calibration)
     if vehicle is None:
         from flight.model.params import load_vehicle
 

@@ -427,7 +427,7 @@ def _summarize(result: Any, out: Path, plan: Any) -> dict[str, Any]:
 def _fit_and_write(
     log: Path, rig_name: str, out: Path, calib_root: Path, args: argparse.Namespace
 ) -> dict[str, Any]:
-    from bench.calib_file import write_calibration
+    from bench.files import write_fit_calibration
     from bench.fitting.geometry import arms_from_vehicle
     from bench.fitting.maps import fit_stand
     from bench.runlog import read_results
@@ -443,7 +443,7 @@ def _fit_and_write(
     fit = fit_stand(results, arms_from_vehicle(params))
     # a resumed run's MCAP holds only the last part; its journal holds every sample
     source = log if log.exists() and not getattr(args, "resume", False) else journal
-    path = write_calibration(fit, rig_name, calib_root, source, software_version())
+    path = write_fit_calibration(fit, rig_name, calib_root, source, software_version())
     summary: dict[str, Any] = {"calib_file": str(path), "maps": _maps_summary(fit)}
     if not getattr(args, "no_plots", False):
         summary["plots"] = _plots(fit, out)
@@ -508,7 +508,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     rig = json.loads(rig) if rig.startswith('"') else rig
     out = args.out or args.log.parent
     calib_root = args.calib_root or Path("calib_data")
-    from bench.calib_file import write_calibration
+    from bench.files import write_fit_calibration
     from bench.fitting.geometry import arms_from_vehicle
     from bench.fitting.maps import fit_stand
     from flight.log.recorder import software_version
@@ -519,7 +519,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
         params = load_vehicle(args.vehicle)
     fit = fit_stand(results, arms_from_vehicle(params))
-    path = write_calibration(fit, rig, calib_root, args.log, software_version())
+    path = write_fit_calibration(fit, rig, calib_root, args.log, software_version())
     summary = {
         "calib_file": str(path),
         "points": len(results),

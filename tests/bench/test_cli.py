@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from bench.calib_file import read_calibration_maps
+from flight.calibration import load_calibration
 
 GRID = [
     "--settle", "0.1", "--average", "0.1", "--directions", "up",
@@ -57,7 +57,7 @@ def test_characterize_sim_fast_json(fast_run) -> None:
         assert m["input"] == inp
         assert len(m["coefficients"]) == (3 if name == "U1" else 4)
         assert m["valid_range"][0] < m["valid_range"][1]
-    from flight.control.thrust_maps import load_calibration
+    from flight.calibration import load_calibration
 
     assert load_calibration(calib).rig == "sim-4cell"
     # run log: MCAP read back by the mcap library, CSV with Name (unit) columns, plots
@@ -78,8 +78,8 @@ def test_fit_from_log_reproduces(fast_run, tmp_path) -> None:
     assert r.returncode == 0, r.stderr
     refit = json.loads(r.stdout)
     assert refit["points"] == 19
-    a = read_calibration_maps(Path(doc["calib_file"]))
-    b = read_calibration_maps(Path(refit["calib_file"]))
+    a = load_calibration(Path(doc["calib_file"])).maps
+    b = load_calibration(Path(refit["calib_file"])).maps
     for k in a:
         assert np.allclose(a[k].coefficients, b[k].coefficients)
 
@@ -128,8 +128,8 @@ def test_sigint_zeroes_and_resume_finishes_same_fit(fast_run, tmp_path) -> None:
     assert r.returncode == 0, r.stderr[-2000:]
     resumed = json.loads(r.stdout)
     assert resumed["status"] == "completed" and resumed["points"] == 19
-    a = read_calibration_maps(Path(fast_run[1]["calib_file"]))
-    b = read_calibration_maps(Path(resumed["calib_file"]))
+    a = load_calibration(Path(fast_run[1]["calib_file"])).maps
+    b = load_calibration(Path(resumed["calib_file"])).maps
     for name in ("U1", "U2", "U3", "U4"):
         lo, hi = a[name].valid_range
         x = np.linspace(lo, hi, 50)

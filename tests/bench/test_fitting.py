@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from bench.calib_file import read_calibration_maps, write_calibration
+from bench.files import write_fit_calibration
 from bench.fitting.geometry import arms_from_positions, quad_x_positions
 from bench.fitting.maps import fit_stand, max_deviation_u
 from bench.fitting.polymap import THESIS_MAPS, fit_polymap, monotonic_range
@@ -16,6 +16,7 @@ from bench.fitting.reduce import CellStats, PointResult
 from bench.plans.base import Sample
 from bench.plans.stand import StandConfig, characterization_plan
 from bench.rig import load_rig
+from flight.calibration import load_calibration
 from flight.errors import CalibrationError
 
 ARMS = arms_from_positions(quad_x_positions(0.12, 0.18))
@@ -113,7 +114,7 @@ def test_calibration_file_roundtrip(tmp_path) -> None:
     fit = fit_stand(synthetic_results(), ARMS)
     log = tmp_path / "run.mcap"
     log.write_bytes(b"hello")
-    path = write_calibration(fit, "sim-4cell", tmp_path / "calib", log, "0.1.0", stamp="T1")
+    path = write_fit_calibration(fit, "sim-4cell", tmp_path / "calib", log, "0.1.0", stamp="T1")
     assert path == tmp_path / "calib" / "sim-4cell" / "T1.json"
     doc = json.loads(path.read_text())
     assert doc["schema_version"] == 1 and doc["rig"] == "sim-4cell"
@@ -122,18 +123,18 @@ def test_calibration_file_roundtrip(tmp_path) -> None:
     )
     assert doc["maps"]["U1"]["input"] == "thrust_n" and doc["maps"]["U4"]["input"] == "moment_z_nm"
     assert len(doc["maps"]["U2"]["coefficients"]) == 4
-    back = read_calibration_maps(path)
+    back = load_calibration(path).maps
     assert back["U3"].coefficients == fit.inverse["U3"].coefficients
-    again = write_calibration(fit, "sim-4cell", tmp_path / "calib", None, "0.1.0", stamp="T1")
+    again = write_fit_calibration(fit, "sim-4cell", tmp_path / "calib", None, "0.1.0", stamp="T1")
     assert again != path and again.exists()
     assert not list((tmp_path / "calib" / "sim-4cell").glob(".*tmp"))
 
 
 def test_calibration_file_loads_in_the_controllers(tmp_path) -> None:
-    from flight.control.thrust_maps import load_calibration
+    from flight.calibration import load_calibration
 
     fit = fit_stand(synthetic_results(noise=0.005, seed=1), ARMS)
-    path = write_calibration(fit, "sim-4cell", tmp_path, None, "0.1.0", stamp="T2")
+    path = write_fit_calibration(fit, "sim-4cell", tmp_path, None, "0.1.0", stamp="T2")
     cal = load_calibration(path)
     assert cal.rig == "sim-4cell"
     assert cal.maps["U2"].coefficients == fit.inverse["U2"].coefficients

@@ -342,10 +342,10 @@ def test_acceptance_full_grids_match_eq_4_3_to_4_6(session, tmp_path) -> None:
     assert fit.inverse["U2"].valid_range[0] < -0.9 and fit.inverse["U2"].valid_range[1] > 0.9
     assert fit.inverse["U4"].valid_range[1] > 0.25
     # the hover profile flown with the fitted calibration tracks as well as with the default one
-    from bench.calib_file import write_calibration
+    from bench.files import write_fit_calibration
     from flight.simulate import run_simulation
 
-    calib = write_calibration(fit, rig.name, tmp_path, tmp_path / "j.jsonl", "test")
+    calib = write_fit_calibration(fit, rig.name, tmp_path, tmp_path / "j.jsonl", "test")
     default = run_simulation("hover")
     fitted = run_simulation("hover", controller_options={"calibration": calib})
     assert fitted.status == default.status

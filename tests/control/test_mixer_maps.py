@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from flight.calibration import load_calibration, parse_calibration
 from flight.control.mixer import (
     MixerGeometry,
     j_wrench_from_pixhawk,
@@ -18,7 +19,6 @@ from flight.control.mixer import (
     rotor_thrusts_numbered,
     wrench_from_rotors,
 )
-from flight.control.thrust_maps import load_calibration, parse_calibration
 from flight.errors import CalibrationError, QrbpError
 from flight.model.params import load_vehicle
 from flight.types import ActuatorInputs

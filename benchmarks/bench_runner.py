@@ -62,13 +62,13 @@ def _vehicle(kind: str, rate_hz: float) -> Iterator[Any]:
 def run_case(
     rate_hz: float, seconds: float, kind: str, priority: int | None, controller_name: str | None
 ) -> dict[str, float | int | str | None]:
+    from flight.control.resolver import resolve_controller
     from flight.runner import ControllerRunner
     from flight.trajectory.profiles import hover_profile
-    from qrbp.commands.fly import build_controller
 
     with _vehicle(kind, rate_hz) as vehicle:
         traj = hover_profile(altitude_m=1.0, climb_rate_m_s=0.5, hold_s=seconds)
-        controller = build_controller(controller_name, "hover", rate_hz)
+        controller = resolve_controller(controller_name, rate_hz, gain_set="hover")
         runner = ControllerRunner(
             vehicle, controller, traj, rate_hz=rate_hz, realtime_priority=priority
         )

@@ -4,10 +4,10 @@
 the controller ticks at ``controller_rate_hz`` on simulated time, sees ``Simulator.estimate()``
 and its U1..U4 go through the Pixhawk mixer into the 1 kHz physics.
 
-Controller selection is in :func:`resolve_controller` (the one place): ``"cascaded"`` is the plain
-cascaded controller of :mod:`flight.sim.baseline`; any other name ("mrac", "baseline" = the thesis's
-LQR baseline of eq. 3.50 without adaptation, ...) goes to CONTROL's
-``flight.control.build_controller(name=...)``. ``controller=None`` means :data:`DEFAULT_CONTROLLER`.
+Controller selection is :func:`flight.control.resolver.resolve_controller` (the one place):
+``"cascaded"`` is the plain cascaded controller of :mod:`flight.sim.baseline`; "mrac" and
+"baseline" (the thesis's LQR baseline of eq. 3.50 without adaptation) are
+:func:`flight.control.build_controller`. ``controller=None`` means :data:`DEFAULT_CONTROLLER`.
 
 Metrics (positions NED metres relative to the start point):
 
@@ -25,7 +25,6 @@ Metrics (positions NED metres relative to the start point):
 from __future__ import annotations
 
 import enum
-import importlib
 import math
 import time
 from collections.abc import Callable
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from flight.control.resolver import DEFAULT_CONTROLLER, SIM_CONTROLLER, resolve_controller
 from flight.errors import ConfigError
 from flight.model.frames import (
     longitudinal_pitch_rad,
@@ -49,10 +49,6 @@ from flight.types import ActuatorInputs, FlightController, Trajectory
 
 Array = NDArray[np.float64]
 
-SIM_CONTROLLER = "cascaded"
-"""Name of the simulator's own plain controller (:mod:`flight.sim.baseline`)."""
-DEFAULT_CONTROLLER = "mrac"
-"""Controller used when none is named: the thesis's MRAC of flight.control (CONTROL)."""
 
 DIVERGED_POS_M = 100.0
 DIVERGED_RATE_RAD_S = 60.0
@@ -160,25 +156,6 @@ class SimResult:
         if any(self.modes):
             out["switches"] = self.switches()
         return out
-
-
-def resolve_controller(
-    name: str | None, rate_hz: float, params: VehicleParams, **options: Any
-) -> FlightController:
-    """The one place that maps a controller name to a FlightController."""
-    name = name or DEFAULT_CONTROLLER
-    if name == SIM_CONTROLLER:
-        from flight.sim.baseline import build_baseline
-
-        return build_baseline(rate_hz=rate_hz, params=params)
-    control = importlib.import_module("flight.control")
-    factory = getattr(control, "build_controller", None)
-    if factory is None:
-        raise ConfigError(
-            f"controller {name!r}: flight.control.build_controller is not available; "
-            f"use --controller {SIM_CONTROLLER}"
-        )
-    return factory(name=name, rate_hz=rate_hz, **options)  # type: ignore[no-any-return]
 
 
 def _trajectory(profile: str | Trajectory) -> tuple[str, Trajectory]:

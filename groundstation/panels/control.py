@@ -1,12 +1,15 @@
-"""Control: emergency stop (always visible), control ownership, controller choice, arm/start/hold/land/stop."""
+"""Control: emergency stop (always visible), control ownership, controller and calibration choice,
+arm/start/hold/land/stop."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import viser
 
 from groundstation.panels.common import ClientContext, fmt
+from groundstation.services.calibrations import entry_label
 from groundstation.services.controller_host import ControllerChoice, controller_options
 
 
@@ -85,6 +88,7 @@ class ControlPanel:
         )
         self.adaptation = gui.add_checkbox("Adaptation", initial_value=choice.adaptation)
         self.apply = gui.add_button("Use this controller", icon=viser.Icon.CHECK)
+        self.calibration = CalibrationPicker(ctx)
         self.recording = gui.add_checkbox(
             "Record flight (MCAP)", initial_value=ctx.station.recording.enabled
         )
@@ -153,6 +157,7 @@ class ControlPanel:
             + (f" at t = {fmt(s.t_s, '.1f', ' s')}" if s.state != "NO RUN" else ""),
             f"**Trajectory:** {s.trajectory or '(none flown yet)'}  ",
             f"**Controller:** {s.controller}  ",
+            f"**Calibration:** {self.ctx.station.calibrations.selected_path.name}  ",
             f"**Recording:** {s.recording}",
         ]
         if s.reason:
@@ -160,3 +165,49 @@ class ControlPanel:
         text = "  \n".join(lines)
         if self.status.content != text:
             self.status.content = text
+
+
+class CalibrationPicker:
+    """The calibration of the next flight: ``calib_data/`` newest first (rig, date, fit quality)."""
+
+    def __init__(self, ctx: ClientContext) -> None:
+        self.ctx = ctx
+        gui = ctx.client.gui
+        self._paths: dict[str, Path] = {}
+        labels = self._list()
+        self.dropdown = gui.add_dropdown(
+            "Calibration", labels, initial_value=self._selected_label(labels)
+        )
+        self.refresh = gui.add_button("Rescan calibrations", icon=viser.Icon.REFRESH)
+        self.dropdown.on_update(lambda _: self._on_pick())
+        self.refresh.on_click(lambda _: self._rescan())
+
+    def _list(self) -> list[str]:
+        entries = [e for e in self.ctx.station.calibrations.entries() if not e.error]
+        self._paths = {entry_label(e): e.path for e in entries}
+        return list(self._paths)
+
+    def _selected_label(self, labels: list[str]) -> str:
+        chosen = self.ctx.station.calibrations.selected_path.resolve()
+        for label in labels:
+            if self._paths[label].resolve() == chosen:
+                return label
+        return labels[0]
+
+    def _on_pick(self) -> None:
+        path = self._paths.get(self.dropdown.value)
+        catalog = self.ctx.station.calibrations
+        if path is None or path.resolve() == catalog.selected_path.resolve():
+            return
+
+        def pick() -> None:
+            catalog.select(path)
+            self.ctx.station.notices.info("Calibration", f"{path} for the next flight")
+
+        if not self.ctx.act("choose calibration", pick):
+            self.dropdown.value = self._selected_label(list(self._paths))
+
+    def _rescan(self) -> None:
+        labels = self._list()
+        self.dropdown.options = labels
+        self.dropdown.value = self._selected_label(labels)

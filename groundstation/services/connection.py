@@ -68,6 +68,9 @@ class VehicleConnection:
         self._next_sample_s = -math.inf
         self._t0 = time.monotonic()
         self.label = "no vehicle"
+        self.url = ""
+        """The URL the vehicle was opened with (what a flight log records; empty: none)."""
+        self.backend = "pymavlink"
         self.stand = "free"
         self.lockstep = False
         self.samples_received = 0
@@ -89,15 +92,15 @@ class VehicleConnection:
         from flight.link import open_vehicle
 
         query = f"stand={stand}&speed={speed:g}&seed={seed}" + ("&lockstep=1" if lockstep else "")
-        vehicle = open_vehicle(f"sim:?{query}", telemetry_hz=telemetry_hz)
+        url = f"sim:?{query}"
+        vehicle = open_vehicle(url, telemetry_hz=telemetry_hz)
         try:
             vehicle.connect(timeout_s=10.0)
         except BaseException:
             _close_quietly(vehicle)
             raise
-        self._attach(
-            vehicle, getattr(vehicle, "server", None), f"simulated vehicle ({stand}, {speed:g}x)"
-        )
+        label = f"simulated vehicle ({stand}, {speed:g}x)"
+        self._attach(vehicle, getattr(vehicle, "server", None), label, url, "pymavlink")
         self.stand = stand
         self.lockstep = lockstep
 
@@ -111,23 +114,23 @@ class VehicleConnection:
         except BaseException:
             _close_quietly(vehicle)
             raise
-        self._attach(vehicle, None, url)
+        self._attach(vehicle, None, url, url, backend)
         self.stand = "free"
         self.lockstep = False
 
-    def _attach(self, vehicle: Vehicle, server: Any, label: str) -> None:
+    def _attach(self, vehicle: Vehicle, server: Any, label: str, url: str, backend: str) -> None:
         self.close()
         with self._lock:
             self._vehicle = vehicle
             self._server = server
-            self.label = label
+            self.label, self.url, self.backend = label, url, backend
             self._unsubscribe = vehicle.subscribe(self._on_telemetry)
 
     def close(self) -> None:
         with self._lock:
             vehicle, unsub = self._vehicle, self._unsubscribe
             self._vehicle, self._server, self._unsubscribe = None, None, None
-            self.label = "no vehicle"
+            self.label, self.url = "no vehicle", ""
         if unsub is not None:
             unsub()
         if vehicle is not None:

@@ -1,8 +1,9 @@
 """Controller host: the flight procedure behind the control panel, on RUNNER's ControllerRunner.
 
-One flight at a time: ``arm`` (with the confirmation the page asks for) builds the chosen
-controller and gain set, opens the log when recording is on, creates the runner for the selected
-trajectory and runs its checks and its arming; ``start``, ``hold``, ``land`` and ``stop`` go to the
+One flight at a time: ``arm`` (with the confirmation the page asks for) assembles the flight
+through :mod:`flight.runner.session` as ``qrbp fly`` does (controller and gain set, the picked
+calibration checked against the trajectory, flight area, log metadata), opens the log when
+recording is on, creates the runner for the selected trajectory and runs its checks and arming; ``start``, ``hold``, ``land`` and ``stop`` go to the
 runner; ``emergency_stop`` blocks the runner's outputs and force-disarms the vehicle directly, so it
 works with or without a runner and even if the runner is stuck. Every tick the runner reports is
 turned into the commanded half of the live plots.
@@ -15,15 +16,18 @@ import importlib
 import math
 import threading
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from flight.control.resolver import uses_calibration
 from flight.errors import LinkError, QrbpError, SafetyError
 from flight.link.vehicle import FlightMode
+from flight.model.params import load_vehicle
+from flight.runner.session import FlightRequest, load_checked_calibration, prepare_flight
+from groundstation.services.calibrations import CalibrationCatalog
 from groundstation.services.connection import VehicleConnection
 from groundstation.services.errors import ActionRefused
 from groundstation.services.notifications import NotificationCenter
@@ -81,17 +85,6 @@ def controller_options() -> dict[str, tuple[str, ...]]:
     return {"mrac": sets, "baseline": ("default",)}
 
 
-def build_controller(choice: ControllerChoice, rate_hz: float) -> Any:
-    """The controller through the one resolver ``qrbp simulate`` and ``qrbp fly`` use."""
-    from flight.model.params import load_vehicle
-    from flight.simulate import resolve_controller
-
-    options: dict[str, Any] = {}
-    if choice.name != "baseline":
-        options = {"gain_set": choice.gain_set, "adaptation": choice.adaptation}
-    return resolve_controller(choice.name, rate_hz, load_vehicle(), **options)
-
-
 class ControllerHost:
     """Runs flights for the ground station (see the module docstring)."""
 
@@ -102,9 +95,9 @@ class ControllerHost:
         history: TelemetryHistory,
         notices: NotificationCenter,
         recording: RecordingControl,
+        calibrations: CalibrationCatalog,
         rate_hz: float = 100.0,
         realtime_priority: int | None = None,
-        controller_factory: Callable[[ControllerChoice, float], Any] = build_controller,
     ) -> None:
         self.connection = connection
         self.store = store
@@ -113,7 +106,7 @@ class ControllerHost:
         self.recording = recording
         self.rate_hz = rate_hz
         self.realtime_priority = realtime_priority
-        self._factory = controller_factory
+        self.calibrations = calibrations
         self._lock = threading.RLock()
         self._runner: Any = None
         self._choice = ControllerChoice()
@@ -161,16 +154,49 @@ class ControllerHost:
             if self._runner is not None and not self._runner.state.final:
                 problems.append(f"a flight is in progress ({self._runner.state.value})")
         c = self._choice
+        calibration, warnings = self._calibration_check(entry, problems)
         summary = (
             f"Arm {self.connection.label} with {c.name}/{c.gain_set}"
             f"{'' if c.adaptation else ' (adaptation off)'} for "
             f"{entry.name if entry else '(none)'}"
             f"{' — ' + entry.summary if entry else ''}; "
+            f"calibration {calibration}; "
             f"recording {'on' if self.recording.enabled else 'off'}. "
-            "Press Start soon after arming: like PX4, the vehicle disarms itself when armed "
+            + "".join(f"Warning: {w}. " for w in warnings)
+            + "Press Start soon after arming: like PX4, the vehicle disarms itself when armed "
             "on the ground without taking off."
         )
         return ArmCheck(not problems, tuple(problems), summary)
+
+    def _calibration_check(self, entry: Any, problems: list[str]) -> tuple[str, tuple[str, ...]]:
+        """The calibration the next flight flies, checked against the selected trajectory."""
+        path = self.calibrations.selected_path
+        if entry is None or not uses_calibration(self._choice.name):
+            return path.name, ()
+        try:
+            _, coverage = load_checked_calibration(path, entry.trajectory, load_vehicle())
+        except QrbpError as err:
+            problems.append(str(err))
+            return path.name, ()
+        return path.name, coverage.warnings
+
+    def flight_request(self, entry: Any) -> FlightRequest:
+        """What the next flight asks for, in the terms ``qrbp fly`` uses (same log metadata)."""
+        c = self._choice
+        return FlightRequest(
+            trajectory=entry.trajectory,
+            trajectory_source=entry.source,
+            trajectory_files=entry.files,
+            vehicle_url=self.connection.url,
+            backend=self.connection.backend,
+            controller=c.name,
+            gain_set=c.gain_set,
+            adaptation=c.adaptation,
+            calibration=self.calibrations.selected,
+            rate_hz=self.rate_hz,
+            lockstep=self.connection.lockstep,
+            realtime_priority=self.realtime_priority,
+        )
 
     def arm(self, confirmed: bool) -> None:
         """Build controller and runner, check, arm. ``confirmed`` is the user's explicit yes."""
@@ -179,36 +205,12 @@ class ControllerHost:
         check = self.arm_check()
         if not check.ok:
             raise ActionRefused("cannot arm: " + "; ".join(check.problems))
-        from flight.runner import ControllerRunner
-
         entry = self.store.selected
         assert entry is not None
+        flight = prepare_flight(self.flight_request(entry))
         self._leave_offboard()
-        controller = self._factory(self._choice, self.rate_hz)
-        recorder = self.recording.open(
-            entry.name,
-            metadata={
-                "config": {
-                    "controller": self._choice.name,
-                    "gain_set": self._choice.gain_set,
-                    "adaptation": self._choice.adaptation,
-                    "trajectory": entry.name,
-                    "trajectory_params": entry.params,
-                    "vehicle": self.connection.label,
-                    "rate_hz": self.rate_hz,
-                }
-            },
-            attachments={},
-        )
-        runner = ControllerRunner(
-            self.connection.vehicle,
-            controller,
-            entry.trajectory,
-            recorder=recorder,
-            rate_hz=self.rate_hz,
-            lockstep=self.connection.lockstep,
-            realtime_priority=self.realtime_priority,
-        )
+        recorder = self.recording.open(entry.name, flight.metadata, flight.attachments)
+        runner = flight.runner(self.connection.vehicle, recorder)
         try:
             runner.check()
             runner.arm()

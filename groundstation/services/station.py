@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from groundstation.services.calibrations import CalibrationCatalog
 from groundstation.services.connection import VehicleConnection
 from groundstation.services.controller_host import ControllerChoice, ControllerHost
 from groundstation.services.errors import ActionRefused
@@ -29,6 +30,8 @@ class StationConfig:
     realtime_priority: int | None = None  # SCHED_FIFO level for the runner's flights (None: off)
     controller: str = "mrac"
     gain_set: str = "hover"
+    calibration: Path | None = None  # None: calib_data/default.json
+    calib_dir: Path = Path("calib_data")  # what the calibration picker lists
 
 
 class Station:
@@ -42,12 +45,14 @@ class Station:
         self.store = TrajectoryStore()
         self.history = TelemetryHistory()
         self.recording = RecordingControl(config.record_dir, enabled=config.record)
+        self.calibrations = CalibrationCatalog(config.calib_dir, config.calibration)
         self.host = ControllerHost(
             self.connection,
             self.store,
             self.history,
             self.notices,
             self.recording,
+            self.calibrations,
             rate_hz=config.rate_hz,
             realtime_priority=config.realtime_priority,
         )

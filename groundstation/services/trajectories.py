@@ -2,14 +2,13 @@
 
 Files go through :func:`flight.trajectory.files.parse_trajectory` (CSV, QGC .plan, laboratory
 JSON); profiles through :func:`flight.trajectory.profiles.get_profile`. Either way the result must
-also pass the flight-area limits here (a file can be well formed and still ask for 300 m), and the
-store keeps the error message for the page when something is refused.
+also pass the flight-area limits (:mod:`flight.trajectory.flight_area`; a file can be well formed
+and still ask for 300 m), and the store keeps the error message for the page when something is refused.
 """
 
 from __future__ import annotations
 
 import itertools
-import math
 import threading
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,23 +18,13 @@ from numpy.typing import NDArray
 
 from flight.errors import ConfigError
 from flight.trajectory.files import parse_trajectory
+from flight.trajectory.flight_area import FlightArea, check_flight_area, sample_positions
 from flight.trajectory.profiles import get_profile, profile_help
 from flight.types import Trajectory
 
 FloatArray = NDArray[np.float64]
 
 MAX_UPLOAD_BYTES = 5 * 1024 * 1024
-
-
-@dataclass(frozen=True)
-class FlightArea:
-    """Limits a trajectory must respect before it may be selected (NED metres from the start)."""
-
-    max_horizontal_m: float = 50.0
-    max_altitude_m: float = 30.0
-    max_below_start_m: float = 0.05
-    max_speed_m_s: float = 10.0
-    max_duration_s: float = 1800.0
 
 
 @dataclass(frozen=True)
@@ -49,43 +38,11 @@ class TrajectoryEntry:
     preview_ned_m: FloatArray  # (n, 3)
     summary: str
     params: dict[str, Any] = field(default_factory=dict)
-
-
-def sample_positions(traj: Trajectory, n_points: int) -> tuple[FloatArray, FloatArray]:
-    """Times (n,) and positions (n, 3) evenly over the trajectory, for any ``Trajectory``."""
-    times = np.linspace(0.0, traj.duration_s, max(n_points, 2))
-    positions = getattr(traj, "positions", None)
-    if callable(positions):
-        return times, np.asarray(positions(times), dtype=float)
-    return times, np.array([traj.sample(float(t)).pos_ned_m for t in times], dtype=float)
-
-
-def check_flight_area(traj: Trajectory, name: str, area: FlightArea) -> str:
-    """Raise ConfigError when ``traj`` leaves ``area``; return a one-line summary otherwise."""
-    duration = float(traj.duration_s)
-    if not (math.isfinite(duration) and 0 < duration <= area.max_duration_s):
-        raise ConfigError(
-            f"{name}: duration {duration:g} s; expected 0 < duration <= {area.max_duration_s:g} s"
-        )
-    times, pos = sample_positions(traj, 2000)
-    if not np.all(np.isfinite(pos)):
-        raise ConfigError(f"{name}: trajectory gives non-finite positions")
-    horiz = float(np.max(np.hypot(pos[:, 0], pos[:, 1])))
-    up = float(np.max(-pos[:, 2]))
-    down = float(np.max(pos[:, 2]))
-    speed = float(np.max(np.linalg.norm(np.diff(pos, axis=0), axis=1) / np.diff(times)))
-    checks = [
-        (horiz, area.max_horizontal_m, "horizontal distance", "m"),
-        (up, area.max_altitude_m, "altitude", "m"),
-        (down, area.max_below_start_m, "depth below the start point", "m"),
-        (speed, area.max_speed_m_s, "speed", "m/s"),
-    ]
-    for value, limit, what, unit in checks:
-        if value > limit:
-            raise ConfigError(
-                f"{name}: {what} {value:.2f} {unit} exceeds the flight-area limit {limit:g} {unit}"
-            )
-    return f"{duration:.1f} s, up to {up:.2f} m high, {horiz:.2f} m away, max {speed:.2f} m/s"
+    source: dict[str, Any] = field(default_factory=dict)
+    """Where it came from, as the flight log records it: ``{"file": name}`` or
+    ``{"profile": name, "params": {...}}``."""
+    files: dict[str, bytes] = field(default_factory=dict)
+    """The uploaded file's bytes (attached to the flight log)."""
 
 
 class TrajectoryStore:
@@ -108,7 +65,7 @@ class TrajectoryStore:
                 f"{name}: {len(data)} bytes; expected at most {MAX_UPLOAD_BYTES} bytes"
             )
         traj = parse_trajectory(data, name)
-        return self._add(name, "file", traj, {})
+        return self._add(name, "file", traj, {}, {"file": name}, {name: bytes(data)})
 
     def add_profile(self, profile: str, **params: Any) -> TrajectoryEntry:
         """Build a built-in profile (hover, forward, ...) with ``params``. Raises ConfigError."""
@@ -116,15 +73,24 @@ class TrajectoryStore:
         label = profile + "".join(
             f" {k}={v:g}" if isinstance(v, float) else f" {k}={v}" for k, v in params.items()
         )
-        return self._add(label, "profile", traj, dict(params))
+        source = {"profile": profile, "params": dict(params)}
+        return self._add(label, "profile", traj, dict(params), source)
 
     def _add(
-        self, name: str, kind: str, traj: Trajectory, params: dict[str, Any]
+        self,
+        name: str,
+        kind: str,
+        traj: Trajectory,
+        params: dict[str, Any],
+        source: dict[str, Any],
+        files: dict[str, bytes] | None = None,
     ) -> TrajectoryEntry:
         summary = check_flight_area(traj, name, self.area)
         _, preview = sample_positions(traj, self._preview_points)
         with self._lock:
-            entry = TrajectoryEntry(next(self._ids), name, kind, traj, preview, summary, params)
+            entry = TrajectoryEntry(
+                next(self._ids), name, kind, traj, preview, summary, params, source, files or {}
+            )
             self._entries[entry.entry_id] = entry
         return entry
 

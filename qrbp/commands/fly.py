@@ -13,7 +13,6 @@ import importlib
 import json
 import math
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +20,7 @@ from flight.errors import ConfigError, LinkError, SafetyError
 from flight.runner.runner import ControllerRunner, RunResult
 from flight.runner.states import RunnerState, Termination
 from flight.runner.summary import summarize
-from flight.types import FlightController, Trajectory
+from flight.types import Trajectory
 
 EPILOG = """\
 examples:
@@ -95,24 +94,33 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    trajectory, traj_source, attachments = _trajectory(args)
-    controller = build_controller(args.controller, args.gain_set, args.rate)
+    from flight.runner.session import FlightRequest, prepare_flight
+
+    trajectory, traj_source, traj_files = _trajectory(args)
     url = _url(args.connect, args.lockstep, args.rate)
+    flight = prepare_flight(  # refusals (calibration, flight area) before anything connects
+        FlightRequest(
+            trajectory=trajectory,
+            trajectory_source=traj_source,
+            trajectory_files=traj_files,
+            vehicle_url=url,
+            backend=args.backend,
+            controller=args.controller,
+            gain_set=args.gain_set,
+            calibration=getattr(args, "calibration", None),
+            rate_hz=args.rate,
+            lockstep=bool(args.lockstep),
+            realtime_priority=args.realtime_priority,
+        )
+    )
+    for warning in flight.warnings:
+        print(f"qrbp fly: warning: {warning}", file=sys.stderr)
     vehicle = _open_vehicle(url, args.backend, args.connect_timeout, args.rate)
     try:
-        config = _config(args, url, traj_source)
-        recorder = _recorder(args.out, config, attachments)
+        recorder = flight.open_recorder(args.out) if args.out is not None else None
         runner: ControllerRunner | None = None
         try:
-            runner = ControllerRunner(
-                vehicle,
-                controller,
-                trajectory,
-                recorder,
-                rate_hz=args.rate,
-                lockstep=args.lockstep,
-                realtime_priority=args.realtime_priority,
-            )
+            runner = flight.runner(vehicle, recorder)
             runner.check()
             if not args.arm:
                 raise SafetyError(
@@ -234,21 +242,11 @@ def _trajectory(args: argparse.Namespace) -> tuple[Trajectory, dict[str, Any], d
             data = path.read_bytes()
         except OSError as err:
             raise ConfigError(f"{path}: cannot read trajectory: {err}") from err
-        return traj, {"file": str(path)}, {path.name: data}
+        return traj, {"file": path.name}, {path.name: data}
     from flight.trajectory.profiles import get_profile
 
     name = args.profile or "hover"
-    return get_profile(name), {"profile": name}, {}
-
-
-def build_controller(name: str | None, gain_set: str, rate_hz: float) -> FlightController:
-    """The controller by name through MODEL's one resolver (baseline or CONTROL's)."""
-    from flight.model.params import load_vehicle
-    from flight.simulate import DEFAULT_CONTROLLER, resolve_controller
-
-    name = name or DEFAULT_CONTROLLER
-    options = {} if name == "baseline" else {"gain_set": gain_set}
-    return resolve_controller(name, rate_hz, load_vehicle(), **options)
+    return get_profile(name), {"profile": name, "params": {}}, {}
 
 
 def _url(connect: str, lockstep: bool, rate_hz: float) -> str:
@@ -275,57 +273,3 @@ def _open_vehicle(url: str, backend: str, timeout_s: float, rate_hz: float) -> A
         vehicle.close()
         raise
     return vehicle
-
-
-def _config(args: argparse.Namespace, url: str, traj_source: dict[str, Any]) -> dict[str, Any]:
-    from flight.runner.runner import LandingConfig, StartConfig
-    from flight.runner.watchdog import WatchdogConfig
-
-    return {
-        "command": "qrbp fly",
-        "connect": url,
-        "backend": args.backend,
-        "trajectory": traj_source,
-        "controller": args.controller,
-        "gain_set": args.gain_set,
-        "rate_hz": args.rate,
-        "lockstep": bool(args.lockstep),
-        "realtime_priority": args.realtime_priority,
-        "watchdog": dataclasses.asdict(WatchdogConfig()),
-        "landing": dataclasses.asdict(LandingConfig()),
-        "start": dataclasses.asdict(StartConfig()),
-        "started_unix_s": time.time(),
-    }
-
-
-def _calibration() -> tuple[dict[str, Any], dict[str, bytes]]:
-    """The calibration in use (CONTROL's default file, validated) as metadata and attachment."""
-    from flight.control.thrust_maps import load_calibration
-
-    calib = load_calibration()
-    path = Path(calib.source_path)
-    data = path.read_bytes()
-    meta = {
-        "source": str(path),
-        "rig": calib.rig,
-        "created_utc": calib.created_utc,
-        "content": json.loads(data),
-    }
-    return meta, {"calibration.json": data}
-
-
-def _recorder(out: Path | None, config: dict[str, Any], attachments: dict[str, bytes]) -> Any:
-    if out is None:
-        return None
-    from flight.log.recorder import Recorder
-
-    calib_meta, calib_files = _calibration()
-    try:
-        return Recorder(
-            out,
-            "flight",
-            {"config": config, "calibration": calib_meta},
-            {**attachments, **calib_files, "config.json": json.dumps(config).encode()},
-        )
-    except OSError as err:
-        raise ConfigError(f"--out {out}: cannot write the flight log: {err}") from err

@@ -136,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
             realtime_priority=args.realtime_priority,
             controller=args.controller,
             gain_set=args.gain_set if args.controller == "mrac" else "default",
+            calibration=getattr(args, "calibration", None),
         )
     )
     server = None

@@ -18,6 +18,7 @@ import time
 import numpy as np
 import pytest
 
+from flight.control.resolver import resolve_controller
 from flight.link import open_vehicle
 from flight.link.sim_url import SimOptions, start_sim_server
 from flight.runner import (
@@ -30,7 +31,6 @@ from flight.runner import (
 )
 from flight.trajectory.profiles import hover_profile
 from qrbp.cli import main as qrbp_main
-from qrbp.commands.fly import build_controller
 
 from .proxy import UdpProxy, fuzz_bytes, random_datagram, rewrite_fields, valid_garbage
 
@@ -69,7 +69,7 @@ def make_runner(vehicle, hold_s=6.0, **kw):
     kw.setdefault("watchdog", TOLERANT)
     return ControllerRunner(
         vehicle,
-        build_controller(CONTROLLER, "hover", 100.0),
+        resolve_controller(CONTROLLER, 100.0, gain_set="hover"),
         traj,
         landing=LandingConfig(ramp_s=0.5),
         start=StartConfig(preroll_s=0.3),

@@ -1,0 +1,200 @@
+"""One way to assemble a flight, for ``qrbp fly`` and the ground station alike.
+
+:func:`prepare_flight` turns a :class:`FlightRequest` (controller and gain set, calibration file,
+trajectory, vehicle URL, loop settings) into a :class:`PreparedFlight`: the controller through the
+one resolver (:mod:`flight.control.resolver`), the calibration read and validated through the one
+format (:mod:`flight.calibration`) and checked against what the trajectory needs
+(:mod:`flight.control.coverage`: refused in one line when a map folds back where needed, warned
+when the flight would reach beyond a map), the trajectory checked against the flight area
+(:mod:`flight.trajectory.flight_area`), and the log's metadata and attachments. Everything is
+refused before anything arms. The same request gives the same metadata whichever front end made
+it; :meth:`PreparedFlight.open_recorder` and :meth:`PreparedFlight.runner` then use it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from flight.calibration import ATTACHMENT_NAME, CalibrationFile, read_calibration_file
+from flight.control.coverage import Coverage, check_coverage, wrench_needs
+from flight.control.resolver import (
+    DEFAULT_CONTROLLER,
+    DEFAULT_GAIN_SET,
+    resolve_controller,
+    uses_calibration,
+)
+from flight.errors import CalibrationError, ConfigError
+from flight.runner.runner import ControllerRunner, LandingConfig, StartConfig
+from flight.runner.watchdog import WatchdogConfig
+from flight.trajectory.flight_area import FlightArea, check_flight_area
+from flight.types import FlightController, Trajectory
+
+CONFIG_ATTACHMENT = "config.json"
+
+
+@dataclass(frozen=True)
+class FlightRequest:
+    """What a front end asks to fly (``calibration=None``: ``calib_data/default.json``).
+
+    ``trajectory_source`` names where the trajectory came from (``{"profile": name, "params": ...}``
+    or ``{"file": file name}``); ``trajectory_files`` are the bytes of trajectory files, attached to
+    the log with their hashes in the metadata.
+    """
+
+    trajectory: Trajectory
+    trajectory_source: Mapping[str, Any]
+    vehicle_url: str
+    controller: str | None = None
+    gain_set: str | None = None
+    adaptation: bool = True
+    calibration: Path | None = None
+    rate_hz: float = 100.0
+    lockstep: bool = False
+    realtime_priority: int | None = None
+    backend: str = "pymavlink"
+    trajectory_files: Mapping[str, bytes] = field(default_factory=dict)
+    flight_area: FlightArea = field(default_factory=FlightArea)
+    watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
+    landing: LandingConfig = field(default_factory=LandingConfig)
+    start: StartConfig = field(default_factory=StartConfig)
+
+
+@dataclass(frozen=True)
+class PreparedFlight:
+    """A checked flight: controller, calibration, its coverage, and the log's contents."""
+
+    request: FlightRequest
+    controller: FlightController
+    calibration: CalibrationFile | None
+    coverage: Coverage
+    area_summary: str
+    metadata: dict[str, Any]
+    attachments: dict[str, bytes]
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What the user is told before arming (the flight may go on)."""
+        where = self.calibration.path if self.calibration else ""
+        return tuple(f"calibration {where}: {w}" for w in self.coverage.warnings)
+
+    def open_recorder(self, path: Path) -> Any:
+        """The flight log at ``path`` with this flight's metadata and attachments."""
+        from flight.log.recorder import Recorder
+
+        try:
+            return Recorder(path, "flight", self.metadata, self.attachments)
+        except OSError as err:
+            raise ConfigError(f"{path}: cannot write the flight log: {err.strerror}") from err
+
+    def runner(self, vehicle: Any, recorder: Any) -> ControllerRunner:
+        """The runner of this flight on a connected ``vehicle`` (``recorder`` may be None)."""
+        r = self.request
+        return ControllerRunner(
+            vehicle,
+            self.controller,
+            r.trajectory,
+            recorder,
+            rate_hz=r.rate_hz,
+            watchdog=r.watchdog,
+            lockstep=r.lockstep,
+            landing=r.landing,
+            start=r.start,
+            realtime_priority=r.realtime_priority,
+        )
+
+
+def effective_gain_set(controller: str | None, gain_set: str | None) -> str | None:
+    """The gain set actually flown: none for the cascaded controller, ``hover`` when unnamed."""
+    if not uses_calibration(controller):
+        return None
+    return DEFAULT_GAIN_SET if gain_set in (None, "", "default") else gain_set
+
+
+def load_checked_calibration(
+    path: Path | None, trajectory: Trajectory, vehicle: Any
+) -> tuple[CalibrationFile, Coverage]:
+    """Read ``path`` and check it covers ``trajectory``; a map folding back where needed raises."""
+    cal_file = read_calibration_file(path)
+    needs = wrench_needs(trajectory, float(vehicle.mass_kg), vehicle.inertia_kgm2)
+    coverage = check_coverage(cal_file.calibration, needs)
+    if coverage.refusals:
+        raise CalibrationError(f"{cal_file.path}: {coverage.refusals[0]}; refusing to fly it")
+    return cal_file, coverage
+
+
+def prepare_flight(request: FlightRequest, vehicle_model: Any = None) -> PreparedFlight:
+    """Resolve, load and check everything of ``request`` (raises QrbpError; nothing is armed)."""
+    from flight.model.params import load_vehicle
+
+    vehicle = vehicle_model if vehicle_model is not None else load_vehicle()
+    label = _trajectory_label(request.trajectory_source)
+    area_summary = check_flight_area(request.trajectory, label, request.flight_area)
+    name = request.controller or DEFAULT_CONTROLLER
+    gain_set = effective_gain_set(name, request.gain_set)
+    cal_file: CalibrationFile | None = None
+    coverage = Coverage((), ())
+    if uses_calibration(name):
+        cal_file, coverage = load_checked_calibration(
+            request.calibration, request.trajectory, vehicle
+        )
+    elif request.calibration is not None:
+        raise ConfigError(f"controller {name!r} flies no thrust maps; drop the calibration")
+    controller = resolve_controller(
+        name,
+        request.rate_hz,
+        vehicle,
+        gain_set=gain_set,
+        adaptation=request.adaptation,
+        calibration=cal_file.calibration if cal_file else None,
+    )
+    metadata = flight_metadata(request, name, gain_set, cal_file)
+    attachments = dict(request.trajectory_files)
+    if cal_file is not None:
+        attachments[ATTACHMENT_NAME] = cal_file.data
+    attachments[CONFIG_ATTACHMENT] = json.dumps(metadata["config"]).encode()
+    return PreparedFlight(
+        request, controller, cal_file, coverage, area_summary, metadata, attachments
+    )
+
+
+def flight_metadata(
+    request: FlightRequest, controller: str, gain_set: str | None, cal: CalibrationFile | None
+) -> dict[str, Any]:
+    """The log's metadata records: ``config``, ``calibration`` and ``safety``."""
+    trajectory = dict(request.trajectory_source)
+    trajectory["files"] = {
+        n: hashlib.sha256(data).hexdigest() for n, data in request.trajectory_files.items()
+    }
+    trajectory["duration_s"] = float(request.trajectory.duration_s)
+    config = {
+        "vehicle": request.vehicle_url,
+        "backend": request.backend,
+        "controller": controller,
+        "gain_set": gain_set,
+        "adaptation": bool(request.adaptation),
+        "trajectory": trajectory,
+        "rate_hz": float(request.rate_hz),
+        "lockstep": bool(request.lockstep),
+        "realtime_priority": request.realtime_priority,
+        "calibration_file": str(cal.path) if cal else None,
+    }
+    safety = {
+        "watchdog": dataclasses.asdict(request.watchdog),
+        "landing": dataclasses.asdict(request.landing),
+        "start": dataclasses.asdict(request.start),
+        "flight_area": dataclasses.asdict(request.flight_area),
+    }
+    out: dict[str, Any] = {"config": config, "safety": safety}
+    if cal is not None:
+        out["calibration"] = cal.log_metadata()
+    return out
+
+
+def _trajectory_label(source: Mapping[str, Any]) -> str:
+    return str(source.get("file") or source.get("profile") or "trajectory")

@@ -90,6 +90,13 @@ def register(parser: argparse.ArgumentParser) -> None:
         "--connect-timeout", type=float, default=10.0, metavar="S", help="link timeout"
     )
     parser.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    parser.add_argument(
+        "--calibration",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="calibration file to fly (default calib_data/default.json); logged with its hash",
+    )
     parser.set_defaults(func=run)
 
 

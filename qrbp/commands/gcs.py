@@ -102,6 +102,13 @@ def register(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="print one JSON object {url, port, host, vehicle} when ready",
     )
+    parser.add_argument(
+        "--calibration",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="calibration of the first flight (default calib_data/default.json; changeable in the page)",
+    )
     parser.set_defaults(func=run)
 
 

@@ -103,6 +103,13 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--out", type=Path, help="write the time history (.csv or .mcap)")
     parser.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    parser.add_argument(
+        "--calibration",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="calibration file of the controller (default calib_data/default.json); logged with its hash in an MCAP --out",
+    )
     parser.set_defaults(func=run)
 
 

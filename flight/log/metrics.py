@@ -136,6 +136,11 @@ def summary(log: LogTable) -> dict[str, Any]:
         info["tracking_rms_m"] = rms
     if log.format == "qrbp-mcap" and "qrbp" in log.metadata:
         info["recording"] = log.metadata["qrbp"]
+    calibration = log.metadata.get("calibration") if log.format == "qrbp-mcap" else None
+    if isinstance(calibration, dict):  # the calibration flown (flight.calibration.log_metadata)
+        info["calibration"] = {
+            k: calibration.get(k) for k in ("file", "sha256", "rig", "created_utc")
+        }
     if log.format == "ulog":
         info["software"] = {
             k: log.metadata["info"].get(k)

@@ -80,8 +80,7 @@ class PreparedFlight:
     @property
     def warnings(self) -> tuple[str, ...]:
         """What the user is told before arming (the flight may go on)."""
-        where = self.calibration.path if self.calibration else ""
-        return tuple(f"calibration {where}: {w}" for w in self.coverage.warnings)
+        return coverage_warnings(self.calibration, self.coverage)
 
     def open_recorder(self, path: Path) -> Any:
         """The flight log at ``path`` with this flight's metadata and attachments."""
@@ -109,6 +108,12 @@ class PreparedFlight:
         )
 
 
+def coverage_warnings(cal: CalibrationFile | None, coverage: Coverage) -> tuple[str, ...]:
+    """The coverage warnings as one line each, naming the file."""
+    where = cal.path if cal else ""
+    return tuple(f"calibration {where}: {w}" for w in coverage.warnings)
+
+
 def effective_gain_set(controller: str | None, gain_set: str | None) -> str | None:
     """The gain set actually flown: none for the cascaded controller, ``hover`` when unnamed."""
     if not uses_calibration(controller):
@@ -128,6 +133,24 @@ def load_checked_calibration(
     return cal_file, coverage
 
 
+def calibration_for(
+    controller: str | None, path: Path | None, trajectory: Trajectory, vehicle: Any = None
+) -> tuple[CalibrationFile | None, Coverage]:
+    """The checked calibration ``controller`` flies along ``trajectory`` (None: it flies no
+    thrust maps, and naming a file for it is refused)."""
+    if not uses_calibration(controller):
+        if path is not None:
+            raise ConfigError(
+                f"--calibration {path}: controller {controller!r} flies no thrust maps"
+            )
+        return None, Coverage((), ())
+    if vehicle is None:
+        from flight.model.params import load_vehicle
+
+        vehicle = load_vehicle()
+    return load_checked_calibration(path, trajectory, vehicle)
+
+
 def prepare_flight(request: FlightRequest, vehicle_model: Any = None) -> PreparedFlight:
     """Resolve, load and check everything of ``request`` (raises QrbpError; nothing is armed)."""
     from flight.model.params import load_vehicle
@@ -137,14 +160,7 @@ def prepare_flight(request: FlightRequest, vehicle_model: Any = None) -> Prepare
     area_summary = check_flight_area(request.trajectory, label, request.flight_area)
     name = request.controller or DEFAULT_CONTROLLER
     gain_set = effective_gain_set(name, request.gain_set)
-    cal_file: CalibrationFile | None = None
-    coverage = Coverage((), ())
-    if uses_calibration(name):
-        cal_file, coverage = load_checked_calibration(
-            request.calibration, request.trajectory, vehicle
-        )
-    elif request.calibration is not None:
-        raise ConfigError(f"controller {name!r} flies no thrust maps; drop the calibration")
+    cal_file, coverage = calibration_for(name, request.calibration, request.trajectory, vehicle)
     controller = resolve_controller(
         name,
         request.rate_hz,

@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
             backend=args.backend,
             controller=args.controller,
             gain_set=args.gain_set,
-            calibration=getattr(args, "calibration", None),
+            calibration=args.calibration,
             rate_hz=args.rate,
             lockstep=bool(args.lockstep),
             realtime_priority=args.realtime_priority,

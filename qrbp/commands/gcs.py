@@ -143,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
             realtime_priority=args.realtime_priority,
             controller=args.controller,
             gain_set=args.gain_set if args.controller == "mrac" else "default",
-            calibration=getattr(args, "calibration", None),
+            calibration=args.calibration,
         )
     )
     server = None

@@ -128,6 +128,10 @@ def run_info(args: argparse.Namespace) -> int:
         print(
             f"  recorded: kind={rec.get('kind')} qrbp {rec.get('software_version')} at {rec.get('start_utc')}"
         )
+    if "calibration" in info:
+        cal = info["calibration"]
+        print(f"  calibration: {cal['file']} (rig {cal['rig']}, {cal['created_utc']}, "
+              f"sha256 {cal['sha256']})")  # fmt: skip
     print(f"  {len(info['channels'])} channels:")
     for name in info["channels"]:
         rate = info["rates_hz"].get(name)

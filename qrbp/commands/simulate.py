@@ -9,6 +9,7 @@ import os
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -113,8 +114,22 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(func=run)
 
 
+def _calibration(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    """The checked calibration the controller flies (warnings on stderr) and its options."""
+    from flight.runner.session import calibration_for, coverage_warnings
+    from flight.trajectory.profiles import get_profile
+
+    cal_file, coverage = calibration_for(
+        args.controller, args.calibration, get_profile(args.profile)
+    )
+    for warning in coverage_warnings(cal_file, coverage):
+        print(f"qrbp simulate: warning: {warning}", file=sys.stderr)
+    return cal_file, ({"calibration": cal_file.calibration} if cal_file else {})
+
+
 def _run_monte_carlo(args: argparse.Namespace) -> int:
     vehicles = sample_vehicles(args.monte_carlo, args.seed)
+    _, options = _calibration(args)
     bar = None if args.json or not sys.stderr.isatty() else _Bar()
 
     def fly(unc: Uncertainty, seed: int) -> dict:
@@ -128,6 +143,7 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
             mass_scale=unc.mass_scale,
             inertia_scale=unc.inertia_scale,
             aero_scale=unc.aero_scale,
+            controller_options=options,
         )
         return result.summary()
 
@@ -164,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
     out: Path | None = args.out
     if out is not None and out.suffix.lower() not in (".csv", ".mcap"):
         raise ConfigError(f"--out {out}: expected a .csv or .mcap file name")
+    cal_file, options = _calibration(args)
     bar = _progress_bar(args.json)
     try:
         result = run_simulation(
@@ -177,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
             aero_scale=args.aero_scale,
             physics_hz=args.physics_hz,
             progress=bar.update if bar is not None else None,
+            controller_options=options,
         )
     finally:
         if bar is not None:
@@ -185,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
         if out.suffix.lower() == ".csv":
             write_csv(result, out)
         else:
-            write_mcap(result, out)
+            write_mcap(result, out, cal_file)
     if args.plot is not None:
         from flight.control.plots import plot_result
 
@@ -279,8 +297,9 @@ def write_csv(result: SimResult, path: Path) -> None:
         raise
 
 
-def write_mcap(result: SimResult, path: Path) -> None:
-    """Time history as an MCAP log with LOGS' channel layout (``flight.log.recorder``)."""
+def write_mcap(result: SimResult, path: Path, calibration: Any = None) -> None:
+    """Time history as an MCAP log with LOGS' channel layout (``flight.log.recorder``), with the
+    calibration flown (``flight.calibration.CalibrationFile``: metadata and the file's bytes)."""
     try:
         from flight.log.recorder import Recorder
     except ModuleNotFoundError as err:
@@ -290,6 +309,11 @@ def write_mcap(result: SimResult, path: Path) -> None:
     src = Path(result.params.source)
     if src.is_file():
         attachments[src.name] = src.read_bytes()
+    if calibration is not None:
+        from flight.calibration import ATTACHMENT_NAME
+
+        meta["calibration"] = calibration.log_metadata()
+        attachments[ATTACHMENT_NAME] = calibration.data
     with Recorder(path, kind="simulation", metadata=meta, attachments=attachments) as rec:
         for i, t in enumerate(result.t_s):
             t = float(t)

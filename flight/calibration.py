@@ -127,8 +127,8 @@ def map_from_json(name: str, raw: Any, path: str, expected_input: str | None = N
     return pmap
 
 
-def parse_calibration(data: Any, path: str = "<memory>") -> Calibration:
-    """Validate a decoded calibration document (see the module docstring)."""
+def parse_maps(data: Any, path: str) -> dict[str, PolyMap]:
+    """The validated maps a document has (version and every present map checked)."""
     if not isinstance(data, Mapping):
         raise _err(path, "<root>", "expected a JSON object")
     version = data.get("schema_version")
@@ -137,10 +137,18 @@ def parse_calibration(data: Any, path: str = "<memory>") -> Calibration:
     maps_raw = data.get("maps")
     if not isinstance(maps_raw, Mapping):
         raise _err(path, "maps", "missing or not an object")
-    missing = [n for n in MAP_NAMES if n not in maps_raw]
+    unknown = sorted(set(maps_raw) - set(MAP_NAMES))
+    if unknown:
+        raise _err(path, "maps", f"unknown {', '.join(unknown)}; expected {', '.join(MAP_NAMES)}")
+    return {n: map_from_json(n, maps_raw[n], path, MAP_INPUTS[n]) for n in maps_raw}
+
+
+def parse_calibration(data: Any, path: str = "<memory>") -> Calibration:
+    """Validate a decoded calibration document for flight: all four maps (module docstring)."""
+    maps = parse_maps(data, path)
+    missing = [n for n in MAP_NAMES if n not in maps]
     if missing:
         raise _err(path, "maps", f"missing {', '.join(missing)}")
-    maps = {n: map_from_json(n, maps_raw[n], path, MAP_INPUTS[n]) for n in MAP_NAMES}
     return Calibration(
         maps=maps,
         rig=str(data.get("rig", "")),
@@ -260,9 +268,10 @@ def write_calibration(
 ) -> Path:
     """Write ``out_root/<rig>/<timestamp>.json`` atomically and return its path.
 
-    The document is validated first (a calibration the flight side would refuse is not written).
+    The document is validated first: every map it has must be one flight would accept. A partial
+    stand run (e.g. thrust only) may write fewer than four maps; flight refuses such a file.
     """
-    parse_calibration(document, "<calibration being written>")
+    parse_maps(document, "<calibration being written>")
     stamp = stamp or datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     path = Path(out_root) / str(document["rig"]) / f"{stamp}.json"
     n = 1

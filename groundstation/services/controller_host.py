@@ -12,7 +12,6 @@ turned into the commanded half of the live plots.
 from __future__ import annotations
 
 import contextlib
-import importlib
 import math
 import threading
 import time
@@ -22,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+import flight.control
 from flight.control.resolver import uses_calibration
 from flight.errors import LinkError, QrbpError, SafetyError
 from flight.link.vehicle import FlightMode
@@ -40,7 +40,6 @@ ATTITUDE_CMD_KEYS = (
     ("phi_cmd_rad", "theta_cmd_rad", "psi_cmd_rad"),
     ("roll_cmd_rad", "pitch_cmd_rad", "yaw_cmd_rad"),
 )
-FALLBACK_CONTROLLERS = {"mrac": ("hover", "forward")}
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,16 +71,11 @@ class HostStatus:
 def controller_options() -> dict[str, tuple[str, ...]]:
     """Controller names and their gain sets.
 
-    ``mrac`` is CONTROL's adaptive controller with the gain sets in ``flight/control/gains``;
-    ``baseline`` is what ``qrbp simulate`` and ``qrbp fly`` call baseline (MODEL's resolver), which
-    has no gain sets of its own.
+    ``mrac`` is the thesis's adaptive controller with the gain sets in ``flight/control/gains``;
+    ``baseline`` is the same without adaptation, flown with the default gain set.
     """
-    try:
-        control = importlib.import_module("flight.control")
-    except ImportError:
-        return dict(FALLBACK_CONTROLLERS)
-    gains_dir = Path(control.__file__).parent / "gains"
-    sets = tuple(sorted(p.stem for p in gains_dir.glob("*.toml"))) or FALLBACK_CONTROLLERS["mrac"]
+    gains_dir = Path(flight.control.__file__).parent / "gains"
+    sets = tuple(sorted(p.stem for p in gains_dir.glob("*.toml")))
     return {"mrac": sets, "baseline": ("default",)}
 
 

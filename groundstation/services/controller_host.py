@@ -190,6 +190,7 @@ class ControllerHost:
             rate_hz=self.rate_hz,
             lockstep=self.connection.lockstep,
             realtime_priority=self.realtime_priority,
+            flight_area=self.store.area,
         )
 
     def arm(self, confirmed: bool) -> None:

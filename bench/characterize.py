@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from bench.calib_file import write_calibration
+from bench.files import write_fit_calibration
 from bench.fitting.geometry import arms_from_vehicle
 from bench.fitting.maps import deviation_from_thesis, fit_stand
 from bench.journal import Journal
@@ -283,7 +283,7 @@ def fit_run(out: Path, rig_name: str, calib_root: Path, run: StandRun) -> dict[s
     log = out / "run.mcap"
     # a resumed run's MCAP holds only the last part; its journal holds every sample
     source = log if log.exists() and not run.resume else journal
-    path = write_calibration(fit, rig_name, calib_root, source, software_version())
+    path = write_fit_calibration(fit, rig_name, calib_root, source, software_version())
     summary: dict[str, Any] = {"calib_file": str(path), "maps": maps_summary(fit)}
     if run.plots:
         summary["plots"] = plots(fit, out)
@@ -306,7 +306,7 @@ def refit(
     rig_name = json.loads(rig_name) if rig_name.startswith('"') else rig_name
     out = out or log.parent
     fit = _fit(results, vehicle)
-    path = write_calibration(fit, rig_name, calib_root, log, software_version())
+    path = write_fit_calibration(fit, rig_name, calib_root, log, software_version())
     return {
         "calib_file": str(path),
         "points": len(results),

@@ -23,8 +23,11 @@ def run_monte_carlo(
     controller_rate_hz: float = 100.0,
     physics_hz: float = 1000.0,
     progress: Callable[[int, int], None] | None = None,
+    controller_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Fly ``n`` sampled vehicles (seeds ``seed``, ``seed + 1``, ...); one JSON-able report."""
+    """Fly ``n`` sampled vehicles (seeds ``seed``, ``seed + 1``, ...); one JSON-able report.
+
+    ``controller_options`` go to every vehicle's controller (e.g. the calibration it flies)."""
     vehicles = sample_vehicles(n, seed)
 
     def fly(unc: Uncertainty, vehicle_seed: int) -> dict[str, Any]:
@@ -38,6 +41,7 @@ def run_monte_carlo(
             mass_scale=unc.mass_scale,
             inertia_scale=unc.inertia_scale,
             aero_scale=unc.aero_scale,
+            controller_options=controller_options,
         )
         return result.summary()
 

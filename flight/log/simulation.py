@@ -6,9 +6,11 @@ import csv
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from flight.control.calibration_file import ATTACHMENT_NAME
 from flight.errors import ConfigError
 from flight.log.recorder import Recorder
 from flight.simulate import SimResult
@@ -30,13 +32,14 @@ def check_output_path(path: Path) -> None:
         raise ConfigError(f"--out {path}: expected a .csv or .mcap file name")
 
 
-def write_history(result: SimResult, path: Path) -> None:
-    """The time history in the format the file name says (.csv or .mcap)."""
+def write_history(result: SimResult, path: Path, calibration: Any = None) -> None:
+    """The time history in the format the file name says (.csv or .mcap); an MCAP also carries
+    the calibration flown (a ``flight.control.calibration_file.CalibrationFile``, or None)."""
     check_output_path(path)
     if path.suffix.lower() == ".csv":
         write_csv(result, path)
     else:
-        write_mcap(result, path)
+        write_mcap(result, path, calibration)
 
 
 def write_csv(result: SimResult, path: Path) -> None:
@@ -69,13 +72,21 @@ def write_csv(result: SimResult, path: Path) -> None:
         raise
 
 
-def write_mcap(result: SimResult, path: Path) -> None:
-    """Time history as an MCAP log with the recorder's channel layout (``flight.log.recorder``)."""
-    meta = {"summary": result.summary(), "config": {"vehicle": result.params.source}}
+def write_mcap(result: SimResult, path: Path, calibration: Any = None) -> None:
+    """Time history as an MCAP log with the recorder's channel layout (``flight.log.recorder``),
+    with the calibration flown (``flight.control.calibration_file.CalibrationFile``: metadata and the file's
+    bytes) when one is given."""
+    meta: dict[str, Any] = {
+        "summary": result.summary(),
+        "config": {"vehicle": result.params.source},
+    }
     attachments = {}
     src = Path(result.params.source)
     if src.is_file():
         attachments[src.name] = src.read_bytes()
+    if calibration is not None:
+        meta["calibration"] = calibration.log_metadata()
+        attachments[ATTACHMENT_NAME] = calibration.data
     with Recorder(path, kind="simulation", metadata=meta, attachments=attachments) as rec:
         for i, t in enumerate(result.t_s):
             t = float(t)

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from flight.control.studies import DEFAULT_UNCERTAINTY
 from flight.errors import ConfigError
@@ -75,9 +76,23 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(func=run)
 
 
+def _calibration(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    """The checked calibration the controller flies (warnings on stderr) and its options."""
+    from flight.runner.session import calibration_for, coverage_warnings
+    from flight.trajectory.profiles import get_profile
+
+    cal_file, coverage = calibration_for(
+        args.controller, args.calibration, get_profile(args.profile)
+    )
+    for warning in coverage_warnings(cal_file, coverage):
+        print(f"qrbp simulate: warning: {warning}", file=sys.stderr)
+    return cal_file, ({"calibration": cal_file.calibration} if cal_file else {})
+
+
 def _run_monte_carlo(args: argparse.Namespace) -> int:
     from flight.monte_carlo import run_monte_carlo
 
+    _, calibration_options = _calibration(args)
     bar = None if args.json or not sys.stderr.isatty() else _Bar()
     try:
         report = run_monte_carlo(
@@ -89,6 +104,7 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
             controller_rate_hz=args.rate_hz,
             physics_hz=args.physics_hz,
             progress=(lambda i, n: bar.update(i, n)) if bar is not None else None,
+            controller_options=calibration_options,
         )
     finally:
         if bar is not None:
@@ -117,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         from flight.log.simulation import check_output_path
 
         check_output_path(out)
+    cal_file, calibration_options = _calibration(args)
     bar = _progress_bar(args.json)
     try:
         result = run_simulation(
@@ -130,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
             aero_scale=args.aero_scale,
             physics_hz=args.physics_hz,
             progress=bar.update if bar is not None else None,
+            controller_options=calibration_options,
         )
     finally:
         if bar is not None:
@@ -137,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     if out is not None:
         from flight.log.simulation import write_history
 
-        write_history(result, out)
+        write_history(result, out, cal_file)
     if args.plot is not None:
         from flight.control.plots import plot_result
 

@@ -4,7 +4,7 @@ Pure math (numpy, scipy.stats): the calibration file format (:mod:`flight.contro
 writes these, the bench fits them (:mod:`bench.fitting.polymap`), the controllers evaluate them
 (:mod:`flight.control.thrust_maps`). Coefficients are in ascending powers of the input.
 
-Decision (THESIS_MAP #3): a map is valid only on the range its data cover (``valid_range``) and
+Decision (docs/thesis-decisions.md #3): a map is valid only on the range its data cover (``valid_range``) and
 where it is monotonic (``monotonic_range``: the largest interval inside the valid range, around
 the median of the data, on which the derivative keeps one sign). A map is evaluated only on the
 intersection of both (:attr:`PolyMap.domain`); outside it the input is clamped to the nearest edge

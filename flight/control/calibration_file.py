@@ -41,7 +41,7 @@ ATTACHMENT_NAME = "calibration.json"
 
 def default_calibration_path() -> Path:
     """``calib_data/default.json`` of the repository (eq. 4.3-4.6)."""
-    return Path(__file__).resolve().parents[1] / "calib_data" / "default.json"
+    return Path(__file__).resolve().parents[2] / "calib_data" / "default.json"
 
 
 # ---------------------------------------------------------------------------- decode and validate

@@ -29,7 +29,7 @@ import importlib
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -44,6 +44,7 @@ from flight.model.frames import (
 )
 from flight.model.params import VehicleParams
 from flight.sim._kernel import NX, X_N, X_POS, X_Q, X_VEL, X_W
+from flight.sim.model_error import NOMINAL_VEHICLE, ModelError
 from flight.sim.simulator import EstimatorConfig, Simulator
 from flight.types import ActuatorInputs, FlightController, Trajectory
 
@@ -94,6 +95,10 @@ class SimResult:
     attitude_cmd_rad: Array
     wall_s: float
     params: VehicleParams = field(repr=False)
+    model_error: ModelError = NOMINAL_VEHICLE
+    diagnostics: dict[str, Array] = field(default_factory=dict, repr=False)
+    """Per-tick numeric diagnostics of the controller (adaptive-gain norms, Lyapunov function,
+    ...), one array per key, aligned with ``t_s``; keys missing on a tick are NaN."""
 
     @property
     def sim_s(self) -> float:
@@ -159,7 +164,13 @@ class SimResult:
         }
         if any(self.modes):
             out["switches"] = self.switches()
+        out["uncertainty"] = self.model_error.as_dict()
         return out
+
+    def max_error_m(self) -> float:
+        """Largest distance between the truth and the commanded position over the run."""
+        err = self.pos_ned_m - self.pos_sp_ned_m
+        return float(np.max(np.linalg.norm(err, axis=1), initial=0.0))
 
 
 def resolve_controller(
@@ -199,6 +210,7 @@ def run_simulation(
     mass_scale: float = 1.0,
     inertia_scale: float = 1.0,
     aero_scale: float = 1.0,
+    model_error: ModelError | None = None,
     params: VehicleParams | None = None,
     physics_hz: float = 1000.0,
     estimator: EstimatorConfig | None = None,
@@ -224,10 +236,8 @@ def run_simulation(
         stand=stand,
         seed=seed,
         physics_hz=physics_hz,
-        mass_scale=mass_scale,
-        inertia_scale=inertia_scale,
-        aero_scale=aero_scale,
         estimator=estimator,
+        model_error=_combined(model_error, mass_scale, inertia_scale, aero_scale),
     )
     name, traj = _trajectory(profile)
     # the controller knows the nominal vehicle, not the scaled one
@@ -245,6 +255,19 @@ def run_simulation(
         ctrl = controller
         ctrl_name = type(controller).__name__
     return _fly(sim, ctrl, ctrl_name, name, traj, controller_rate_hz, extra_s, progress)
+
+
+def _combined(
+    err: ModelError | None, mass_scale: float, inertia_scale: float, aero_scale: float
+) -> ModelError:
+    """One ModelError holding the three scales (the Simulator then gets no separate scales)."""
+    base = err or NOMINAL_VEHICLE
+    return replace(
+        base,
+        mass_scale=base.mass_scale * mass_scale,
+        inertia_scale=base.inertia_scale * inertia_scale,
+        aero_scale=base.aero_scale * aero_scale,
+    )
 
 
 def _nominal(params: VehicleParams | None) -> VehicleParams:
@@ -272,6 +295,8 @@ def _fly(
     rows: list[tuple[float, ...]] = []
     motors: list[Array] = []
     modes: list[str] = []
+    diags: list[dict[str, Any]] = []
+    varying = sim.model_error.is_time_varying
     status, reason = SimStatus.COMPLETED, "flew the whole trajectory"
     airborne = False
     wall0 = time.perf_counter()
@@ -309,12 +334,15 @@ def _fly(
             )
         )
         modes.append(str(out.diagnostics.get("mode", "")) if out.diagnostics else "")
+        diags.append(out.diagnostics or {})
         contact = sim.ground_contact()
         ended = _check(sim, x, t, contact, airborne, extent_m)
         airborne = airborne or not contact
         if ended is not None:
             status, reason = ended
             break
+        if varying:
+            sim.apply_model_error(t)
         sim.step(out.inputs, dt)
         if progress is not None and i % 100 == 0:
             progress(t, traj.duration_s + extra_s)
@@ -345,7 +373,14 @@ def _fly(
         attitude_cmd_rad=tab[:, 9:12],
         wall_s=wall,
         params=sim.params,
+        model_error=sim.model_error,
+        diagnostics=_diagnostic_arrays(diags),
     )
+
+
+def _diagnostic_arrays(rows: list[dict[str, Any]]) -> dict[str, Array]:
+    keys = sorted({k for r in rows for k, v in r.items() if isinstance(v, (int, float))})
+    return {k: np.array([float(r.get(k, math.nan)) for r in rows]) for k in keys}
 
 
 def _check(

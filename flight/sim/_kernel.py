@@ -59,7 +59,9 @@ P_CHORD = 46
 P_GRAVITY = 47
 P_AERO = 48  # multiplies all wing forces (uncertainty studies)
 P_BODY_CDA = 49  # Cd*A per body axis (3), m^2
-NP = 52
+P_ROTOR_EFF = 52  # per-rotor thrust efficiency (4): true thrust / thrust the maps predict
+P_WIND = 56  # wind velocity NED (3), m/s (the air moves; forces depend on the airspeed)
+NP = 59
 
 STAND_FREE = 0
 STAND_CLAMPED = 1
@@ -144,8 +146,10 @@ def body_wrench(
     """
     for k in range(6):
         out[k] = 0.0
-    # body velocity
-    vn0, vn1, vn2 = x[X_VEL], x[X_VEL + 1], x[X_VEL + 2]
+    # body airspeed: velocity relative to the moving air
+    vn0 = x[X_VEL] - p[P_WIND]
+    vn1 = x[X_VEL + 1] - p[P_WIND + 1]
+    vn2 = x[X_VEL + 2] - p[P_WIND + 2]
     vb0 = rot[0, 0] * vn0 + rot[1, 0] * vn1 + rot[2, 0] * vn2
     vb1 = rot[0, 1] * vn0 + rot[1, 1] * vn1 + rot[2, 1] * vn2
     vb2 = rot[0, 2] * vn0 + rot[1, 2] * vn1 + rot[2, 2] * vn2
@@ -269,7 +273,7 @@ def derivative(
     v_bus, power = bus_state(p, x)
     # rotors: first-order lag of the normalized speed towards the static value
     for i in range(4):
-        t_ss = static_rotor_thrust(p, u_cmd[i], v_bus)
+        t_ss = p[P_ROTOR_EFF + i] * static_rotor_thrust(p, u_cmd[i], v_bus)
         n_ss = math.sqrt(t_ss / p[P_TREF])
         dx[X_N + i] = (n_ss - x[X_N + i]) / p[P_TAU]
     dx[X_CHARGE] = -power / (v_bus * 3600.0 * p[P_CAP_AH])

@@ -85,7 +85,11 @@ def stand_code(stand: str) -> int:
     return STANDS[stand]
 
 
-def build_geometry(params: VehicleParams) -> Geometry:
+def build_geometry(
+    params: VehicleParams, cg_offset_frd_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+) -> Geometry:
+    """Rotor hubs, wing strips and contact points relative to the *true* centre of mass, which
+    lies ``cg_offset_frd_m`` (body FRD) from the nominal one the airframe is described about."""
     w = params.wings
     n = w.strips_per_wing
     width = w.span_m / n
@@ -113,12 +117,15 @@ def build_geometry(params: VehicleParams) -> Geometry:
         for y in (-w.span_m / 2, w.span_m / 2)
         for z in (-w.gap_m / 2, w.gap_m / 2)
     ]
+    shift = np.asarray(cg_offset_frd_m, dtype=float)
+    strips = np.array(rows, dtype=float)
+    strips[:, 0:3] -= shift
     return Geometry(
-        rotor_pos=np.ascontiguousarray(rotor_pos),
+        rotor_pos=np.ascontiguousarray(rotor_pos - shift),
         spins=params.rotor_spins(),
-        strips=np.array(rows, dtype=float),
+        strips=strips,
         strip_rotor=np.array(owners, dtype=np.int64),
-        feet=np.array(feet, dtype=float),
+        feet=np.array(feet, dtype=float) - shift,
         table=build_table(params.aero, params.wings),
     )
 
@@ -169,6 +176,8 @@ def pack_params(params: VehicleParams, stand: str) -> NDArray[np.float64]:
     p[k.P_GRAVITY] = GRAVITY_M_S2
     p[k.P_AERO] = params.aero.force_scale
     p[k.P_BODY_CDA : k.P_BODY_CDA + 3] = params.aero.body_drag_area_m2
+    p[k.P_ROTOR_EFF : k.P_ROTOR_EFF + 4] = 1.0
+    p[k.P_WIND : k.P_WIND + 3] = 0.0
     return p
 
 

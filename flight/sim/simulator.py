@@ -32,6 +32,7 @@ from flight.model.mixer import MixerOutput
 from flight.model.params import VehicleParams, load_vehicle
 from flight.sim import _kernel as k
 from flight.sim.mixing import CompiledMixer
+from flight.sim.model_error import NOMINAL_VEHICLE, ModelError
 from flight.sim.packing import (
     build_geometry,
     initial_state,
@@ -136,6 +137,12 @@ class Simulator:
         Multiply the vehicle's mass, inertia and wing forces (uncertainty studies).
     estimator
         Rate, delay and noise of ``estimate()``.
+    model_error
+        Every other difference from the nominal vehicle (:class:`flight.sim.model_error.ModelError`:
+        rotor efficiencies, centre-of-gravity offset, payload, wind, gust); its three scales
+        multiply ``mass_scale``, ``inertia_scale`` and ``aero_scale``. The Pixhawk mixer is
+        always built from the nominal airframe. Call :meth:`apply_model_error` with the time to
+        update the time-varying parts.
     """
 
     def __init__(
@@ -150,20 +157,30 @@ class Simulator:
         aero_scale: float = 1.0,
         estimator: EstimatorConfig | None = None,
         yaw_rad: float = 0.0,
+        model_error: ModelError | None = None,
     ) -> None:
         stand_code(stand)
         if not (math.isfinite(physics_hz) and 50.0 <= physics_hz <= 100_000.0):
             raise ConfigError(f"physics_hz {physics_hz}: expected 50..100000 Hz")
         base = params if params is not None else load_vehicle()
-        self.params = _scaled(base, mass_scale, inertia_scale, aero_scale)
+        err = model_error or NOMINAL_VEHICLE
+        self.model_error = err
+        self.params = _scaled(
+            base,
+            mass_scale * err.mass_scale,
+            inertia_scale * err.inertia_scale,
+            aero_scale * err.aero_scale,
+        )
         self.stand = stand
         self.seed = int(seed)
         self.physics_hz = float(physics_hz)
         self.dt_s = 1.0 / self.physics_hz
         self.estimator = estimator or EstimatorConfig()
-        self._geometry = build_geometry(self.params)
+        # physics about the true centre of mass; the mixer keeps the nominal airframe
+        self._geometry = build_geometry(self.params, err.cg_offset_frd_m)
         self._kargs = self._geometry.kernel_args()
         self._p = pack_params(self.params, stand)
+        self._apply_static_error(err)
         self.mixer = CompiledMixer(self.params, self._p)
         self._x = initial_state(self.params, yaw_rad)
         self._steps = 0
@@ -180,6 +197,22 @@ class Simulator:
         self._ring = np.zeros((ring_len, k.NX))
         self._ring[0] = self._x
         self._reach_m = float(np.max(np.linalg.norm(self._geometry.feet, axis=1)))
+
+    def _apply_static_error(self, err: ModelError) -> None:
+        p = self._p
+        p[k.P_ROTOR_EFF : k.P_ROTOR_EFF + 4] = err.rotor_efficiency
+        p[k.P_WIND : k.P_WIND + 3] = err.wind_ned_m_s
+        p[k.P_MASS] = self.params.mass_kg + err.mass_extra_kg(0.0)
+        off = np.asarray(err.cg_offset_frd_m, dtype=float)
+        # standing nose up on the trailing edges: a CG further forward stands higher
+        p[k.P_GROUND_Z] += off[0]
+        p[k.P_PIVOT : k.P_PIVOT + 3] -= off if self.stand.startswith("pendulum") else 0.0
+
+    def apply_model_error(self, t_s: float) -> None:
+        """Payload still on board and wind at simulated time ``t_s`` (held until the next call)."""
+        err = self.model_error
+        self._p[k.P_MASS] = self.params.mass_kg + err.mass_extra_kg(t_s)
+        self._p[k.P_WIND : k.P_WIND + 3] = err.wind_at(t_s)
 
     # ---- time and stepping
     @property

@@ -1,0 +1,218 @@
+"""Named model-error scenarios and the uncertainty suite (baseline against MRAC).
+
+:data:`SCENARIOS` are the cases the adaptive controllers exist for. Each one starts from the
+default model error of ``qrbp simulate`` (mass x1.15, inertia x1.3, wing forces x0.8) and adds
+one error: one rotor at 70-85 % efficiency, a 3 cm centre-of-gravity offset along each body axis,
+60 % more mass, twice the inertia, a payload release, steady wind and a gust. The ``target``
+flag marks the cases the adaptive controller's acceptance is judged on (rotor efficiency, CG
+offset, mass, inertia); the others are reported for information.
+
+:func:`run_suite` flies every scenario with each controller on the same seed; :func:`table`
+formats the rows; :func:`plot_suite` writes the figure (worst-axis RMS per case and controller,
+and the adaptive-gain norms over time for the rotor-fault case).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from flight.errors import ConfigError
+from flight.sim.model_error import ModelError
+from flight.simulate import SimResult, SimStatus, run_simulation
+
+DEFAULT_ERROR = ModelError(mass_scale=1.15, inertia_scale=1.3, aero_scale=0.8)
+"""The default model error of ``qrbp simulate`` (the real vehicle's, see flight.control.studies)."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    error: ModelError
+    description: str
+    target: bool = True
+
+
+def _case(name: str, description: str, target: bool = True, **changes: Any) -> Scenario:
+    return Scenario(name, replace(DEFAULT_ERROR, **changes), description, target)
+
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        _case("nominal", "default model error only", target=False),
+        _case("rotor1-70", "rotor 1 at 70 % thrust", rotor_efficiency=(0.70, 1.0, 1.0, 1.0)),
+        _case("rotor1-75", "rotor 1 at 75 % thrust", rotor_efficiency=(0.75, 1.0, 1.0, 1.0)),
+        _case("rotor1-80", "rotor 1 at 80 % thrust", rotor_efficiency=(0.80, 1.0, 1.0, 1.0)),
+        _case("rotor1-85", "rotor 1 at 85 % thrust", rotor_efficiency=(0.85, 1.0, 1.0, 1.0)),
+        _case("cg-x-3cm", "CG 3 cm along body x (thrust axis)", cg_offset_frd_m=(0.03, 0, 0)),
+        _case("cg-y-3cm", "CG 3 cm along body y (span)", cg_offset_frd_m=(0, 0.03, 0)),
+        _case("cg-z-3cm", "CG 3 cm along body z (wing normal)", cg_offset_frd_m=(0, 0, 0.03)),
+        _case("mass-160", "mass x1.6", mass_scale=1.6),
+        _case("inertia-200", "inertia x2", inertia_scale=2.0),
+        _case(
+            "payload-drop",
+            "0.4 kg payload released at 7 s",
+            target=False,
+            payload_kg=0.4,
+            payload_drop_s=7.0,
+        ),
+        _case("wind-3", "steady 3 m/s wind from the south", target=False, wind_ned_m_s=(3, 0, 0)),
+        _case("gust-4", "4 m/s gust at 6 s", target=False, gust_m_s=4.0, gust_start_s=6.0),
+    )
+}
+
+SUITES: dict[str, tuple[str, ...]] = {"uncertainty": tuple(SCENARIOS)}
+
+
+def scenario(name: str) -> Scenario:
+    if name not in SCENARIOS:
+        raise ConfigError(f"--scenario {name!r}: expected one of {', '.join(SCENARIOS)}")
+    return SCENARIOS[name]
+
+
+def suite_names(name: str) -> tuple[str, ...]:
+    if name not in SUITES:
+        raise ConfigError(f"--suite {name!r}: expected one of {', '.join(SUITES)}")
+    return SUITES[name]
+
+
+def worst_axis_rms_m(result: SimResult) -> float:
+    return max(result.rms_m().values())
+
+
+def row(case: Scenario, result: SimResult) -> dict[str, Any]:
+    """One line of the suite's table (JSON-able)."""
+    rms = result.rms_m()
+    return {
+        "scenario": case.name,
+        "target": case.target,
+        "controller": result.controller,
+        "status": result.status.value,
+        "crashed": result.status is not SimStatus.COMPLETED,
+        "rms_m": {k: round(v, 5) for k, v in rms.items()},
+        "worst_rms_m": round(max(rms.values()), 5),
+        "max_error_m": round(result.max_error_m(), 4),
+    }
+
+
+def run_suite(
+    names: Sequence[str],
+    controllers: Sequence[str] = ("baseline", "mrac"),
+    profile: str = "hover",
+    seed: int = 0,
+    progress: Callable[[str, str], None] | None = None,
+    **sim_options: Any,
+) -> tuple[list[dict[str, Any]], dict[tuple[str, str], SimResult]]:
+    """Fly every scenario with every controller (same seed); rows and the results by
+    (scenario, controller)."""
+    rows: list[dict[str, Any]] = []
+    results: dict[tuple[str, str], SimResult] = {}
+    for name in names:
+        case = scenario(name)
+        for ctrl in controllers:
+            if progress is not None:
+                progress(name, ctrl)
+            result = run_simulation(profile, ctrl, seed=seed, model_error=case.error, **sim_options)
+            results[(name, ctrl)] = result
+            rows.append(row(case, result))
+    return rows, results
+
+
+def compare(rows: list[dict[str, Any]], a: str = "baseline", b: str = "mrac") -> dict[str, Any]:
+    """Targets of the adaptive controller over the ``target`` cases: mean reduction of the
+    worst-axis RMS of ``b`` against ``a``, the worst relative change, crashes of ``b`` where
+    ``a`` survived."""
+    by = {(r["scenario"], r["controller"]): r for r in rows}
+    changes, new_crashes = [], []
+    for r in rows:
+        if r["controller"] != a or not r["target"] or (r["scenario"], b) not in by:
+            continue
+        other = by[(r["scenario"], b)]
+        if other["crashed"] and not r["crashed"]:
+            new_crashes.append(r["scenario"])
+        if not r["crashed"] and not other["crashed"]:
+            changes.append(other["worst_rms_m"] / r["worst_rms_m"] - 1.0)
+    return {
+        "mean_change": round(sum(changes) / len(changes), 4) if changes else math.nan,
+        "worst_change": round(max(changes), 4) if changes else math.nan,
+        "new_crashes": new_crashes,
+        "n_cases": len(changes),
+    }
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        f"{'scenario':14s} {'controller':10s} {'status':10s} "
+        f"{'x cm':>7s} {'y cm':>7s} {'z cm':>7s} {'worst':>7s} {'max err':>8s}"
+    ]
+    for r in rows:
+        rms = r["rms_m"]
+        lines.append(
+            f"{r['scenario']:14s} {r['controller']:10s} {r['status']:10s} "
+            f"{rms['x'] * 100:7.2f} {rms['y'] * 100:7.2f} {rms['z'] * 100:7.2f} "
+            f"{r['worst_rms_m'] * 100:7.2f} {r['max_error_m'] * 100:8.1f}"
+        )
+    return "\n".join(lines)
+
+
+def plot_suite(
+    rows: list[dict[str, Any]], results: dict[tuple[str, str], SimResult], path: Path
+) -> None:
+    """PNG: worst-axis RMS per scenario and controller (crashes hatched), and the adaptive-gain
+    norms and tracking error over time of the first rotor-fault case."""
+    if path.suffix.lower() != ".png":
+        raise ConfigError(f"--plot {path}: expected a .png file name")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    names = list(dict.fromkeys(r["scenario"] for r in rows))
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    by = {(r["scenario"], r["controller"]): r for r in rows}
+    fig, axes = plt.subplots(2, 1, figsize=(11, 8))
+    width = 0.8 / max(len(ctrls), 1)
+    for j, c in enumerate(ctrls):
+        vals = [100 * by[(n, c)]["worst_rms_m"] if (n, c) in by else 0.0 for n in names]
+        hatch = ["//" if (n, c) in by and by[(n, c)]["crashed"] else "" for n in names]
+        bars = axes[0].bar(np.arange(len(names)) + j * width, vals, width, label=c)
+        for bar, h in zip(bars, hatch):
+            bar.set_hatch(h)
+    axes[0].set_xticks(np.arange(len(names)) + 0.4 - width / 2, names, rotation=30, ha="right")
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("worst-axis RMS, cm (hatched: crashed)")
+    axes[0].legend()
+    fault = next((n for n in names if n.startswith("rotor")), names[0])
+    ax = axes[1]
+    for c in ctrls:
+        res = results.get((fault, c))
+        if res is None:
+            continue
+        err = np.linalg.norm(res.pos_ned_m - res.pos_sp_ned_m, axis=1)
+        ax.plot(res.t_s, 100 * err, label=f"{c}: |position error|, cm")
+        for key in ("k_long_norm", "k_lat_norm", "k_dyn_norm"):
+            if key in res.diagnostics and np.nanmax(np.abs(res.diagnostics[key])) > 0:
+                ax.plot(res.t_s, res.diagnostics[key], "--", label=f"{c}: {key}")
+    ax.set_yscale("symlog", linthresh=1e-2)
+    ax.set_xlabel("t, s")
+    ax.set_title(f"{fault}: tracking error and adaptive-gain norms")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = path.resolve()
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)

@@ -19,6 +19,13 @@ from flight.control.studies import (
     sample_vehicles,
 )
 from flight.errors import ConfigError
+from flight.sim.model_error import (
+    ModelError,
+    parse_at,
+    parse_rotor_factor,
+    parse_triple,
+    with_options,
+)
 from flight.simulate import (
     DEFAULT_CONTROLLER,
     SIM_CONTROLLER,
@@ -39,6 +46,11 @@ examples:
   qrbp simulate --profile transition --plot tr.png  # Fig. 5.1-5.4-style plot of the states
   qrbp simulate --monte-carlo 100 --json          # 100 uncertain vehicles: fraction stable, RMS
   qrbp simulate --mass-scale 1 --inertia-scale 1 --aero-scale 1   # the controller's own model
+  qrbp simulate --rotor-efficiency 1=0.75 --compare baseline,mrac  # rotor 1 at 75 %, both
+  qrbp simulate --cg-offset-m 0,0.02,0 --wind-mps 2,0,0          # CG 2 cm spanwise, 2 m/s wind
+  qrbp simulate --payload-drop-kg 0.4@7 --gust-mps 4@6           # release 0.4 kg at 7 s, gust
+  qrbp simulate --scenario rotor1-70 --compare baseline,mrac --json  # a named case, 2 JSON lines
+  qrbp simulate --suite uncertainty --plot suite.png              # every case, table + figure
 
 By default the simulated vehicle differs from the controller's model as the real one did (mass
 x1.15, inertia x1.3, wing forces x0.8, sensor noise and delay); each profile is flown with its
@@ -69,21 +81,22 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--mass-scale",
         type=float,
-        default=unc.mass_scale,
+        default=None,
         help=f"true mass / controller's model (default {unc.mass_scale})",
     )
     parser.add_argument(
         "--inertia-scale",
         type=float,
-        default=unc.inertia_scale,
+        default=None,
         help=f"true inertia / controller's model (default {unc.inertia_scale})",
     )
     parser.add_argument(
         "--aero-scale",
         type=float,
-        default=unc.aero_scale,
+        default=None,
         help=f"wing forces / controller's model (default {unc.aero_scale})",
     )
+    _register_model_error(parser)
     parser.add_argument(
         "--monte-carlo",
         type=int,
@@ -106,7 +119,124 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(func=run)
 
 
-def _run_monte_carlo(args: argparse.Namespace) -> int:
+def _register_model_error(parser: argparse.ArgumentParser) -> None:
+    from flight.uncertainty_suite import SCENARIOS, SUITES
+
+    g = parser.add_argument_group("model error (how the simulated vehicle differs from the model)")
+    g.add_argument(
+        "--rotor-efficiency",
+        action="append",
+        metavar="I=F",
+        type=lambda t: parse_rotor_factor("--rotor-efficiency", t),
+        help="rotor I (1-4) gives F times the thrust the maps predict (repeatable)",
+    )
+    g.add_argument(
+        "--cg-offset-m",
+        metavar="X,Y,Z",
+        type=lambda t: parse_triple("--cg-offset-m", t),
+        help="true centre of gravity minus the nominal one, body FRD metres",
+    )
+    g.add_argument(
+        "--payload-drop-kg",
+        metavar="M@T",
+        type=lambda t: parse_at("--payload-drop-kg", t),
+        help="carry M kg at the centre of gravity and release it at T s",
+    )
+    g.add_argument(
+        "--wind-mps",
+        metavar="X,Y,Z",
+        type=lambda t: parse_triple("--wind-mps", t),
+        help="steady wind velocity NED, m/s",
+    )
+    g.add_argument(
+        "--gust-mps",
+        metavar="A@T",
+        type=lambda t: parse_at("--gust-mps", t),
+        help="a 2 s 1-cos gust of peak A m/s at T s, along the wind (north without wind)",
+    )
+    g.add_argument(
+        "--scenario",
+        metavar="NAME",
+        help=f"a named model error ({', '.join(SCENARIOS)}); other options override it",
+    )
+    g.add_argument(
+        "--compare",
+        metavar="A,B",
+        help="fly the same seed with each controller (e.g. baseline,mrac) and print each",
+    )
+    g.add_argument(
+        "--suite",
+        metavar="NAME",
+        help=f"run a named set of scenarios with baseline and mrac ({', '.join(SUITES)}): "
+        "table, and a figure (--plot, default NAME-suite.png)",
+    )
+
+
+def model_error_of(args: argparse.Namespace) -> ModelError:
+    """The vehicle's model error from the options (a --scenario first, then each option)."""
+    from flight.uncertainty_suite import DEFAULT_ERROR, scenario
+
+    base = scenario(args.scenario).error if args.scenario else DEFAULT_ERROR
+    return with_options(
+        base,
+        mass_scale=args.mass_scale,
+        inertia_scale=args.inertia_scale,
+        aero_scale=args.aero_scale,
+        rotor_factors=args.rotor_efficiency,
+        cg_offset_frd_m=args.cg_offset_m,
+        payload_drop=args.payload_drop_kg,
+        wind_ned_m_s=args.wind_mps,
+        gust=args.gust_mps,
+    )
+
+
+def _run_suite(args: argparse.Namespace) -> int:
+    from flight.uncertainty_suite import compare, plot_suite, run_suite, suite_names, table
+
+    names = suite_names(args.suite)
+    plot = args.plot or Path(f"{args.suite}-suite.png")
+    controllers = _compared(args.compare) if args.compare else ("baseline", "mrac")
+    quiet = args.json or not sys.stderr.isatty()
+    rows, results = run_suite(
+        names,
+        controllers,
+        profile=args.profile,
+        seed=args.seed,
+        progress=None if quiet else lambda n, c: print(f"  {n} / {c}", file=sys.stderr),
+        controller_rate_hz=args.rate,
+        physics_hz=args.physics_hz,
+    )
+    plot_suite(rows, results, plot)
+    verdict = compare(rows, controllers[0], controllers[-1])
+    if args.json:
+        print(
+            json.dumps({"suite": args.suite, "rows": rows, "compare": verdict, "plot": str(plot)})
+        )
+    else:
+        print(table(rows))
+        print(
+            f"{controllers[-1]} vs {controllers[0]} over the {verdict['n_cases']} target cases: "
+            f"worst-axis RMS {verdict['mean_change'] * 100:+.1f} % on average, worst case "
+            f"{verdict['worst_change'] * 100:+.1f} %, new crashes: "
+            f"{', '.join(verdict['new_crashes']) or 'none'}"
+        )
+        print(f"figure written to {plot}")
+    return 0
+
+
+def _compared(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if len(names) < 2:
+        raise ConfigError(
+            f"--compare {text!r}: expected two or more controllers, e.g. baseline,mrac"
+        )
+    return names
+
+
+def _run_monte_carlo(args: argparse.Namespace, err: ModelError) -> int:
+    """Sampled mass, inertia and wing factors; the other model errors of the options kept."""
+    from dataclasses import replace
+
     vehicles = sample_vehicles(args.monte_carlo, args.seed)
     bar = None if args.json or not sys.stderr.isatty() else _Bar()
 
@@ -118,9 +248,7 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
             stand=args.stand,
             controller_rate_hz=args.rate,
             physics_hz=args.physics_hz,
-            mass_scale=unc.mass_scale,
-            inertia_scale=unc.inertia_scale,
-            aero_scale=unc.aero_scale,
+            model_error=replace(err, **unc.as_dict()),
         )
         return result.summary()
 
@@ -152,28 +280,17 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.plot is not None and args.plot.suffix.lower() != ".png":
         raise ConfigError(f"--plot {args.plot}: expected a .png file name")
+    if args.suite:
+        return _run_suite(args)
+    err = model_error_of(args)
     if args.monte_carlo is not None:
-        return _run_monte_carlo(args)
+        return _run_monte_carlo(args, err)
+    if args.compare:
+        return _run_compare(args, err)
     out: Path | None = args.out
     if out is not None and out.suffix.lower() not in (".csv", ".mcap"):
         raise ConfigError(f"--out {out}: expected a .csv or .mcap file name")
-    bar = _progress_bar(args.json)
-    try:
-        result = run_simulation(
-            profile=args.profile,
-            controller=args.controller,
-            seed=args.seed,
-            stand=args.stand,
-            controller_rate_hz=args.rate,
-            mass_scale=args.mass_scale,
-            inertia_scale=args.inertia_scale,
-            aero_scale=args.aero_scale,
-            physics_hz=args.physics_hz,
-            progress=bar.update if bar is not None else None,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
+    result = _simulate(args, args.controller, err)
     if out is not None:
         if out.suffix.lower() == ".csv":
             write_csv(result, out)
@@ -184,16 +301,42 @@ def run(args: argparse.Namespace) -> int:
 
         plot_result(result, args.plot)
     summary = result.summary()
-    summary["uncertainty"] = {
-        "mass_scale": args.mass_scale,
-        "inertia_scale": args.inertia_scale,
-        "aero_scale": args.aero_scale,
-    }
     if args.json:
         print(json.dumps(summary))
     else:
         _print_human(summary, out)
     return 0 if result.status is SimStatus.COMPLETED else 1
+
+
+def _simulate(args: argparse.Namespace, controller: str, err: ModelError) -> SimResult:
+    bar = _progress_bar(args.json)
+    try:
+        return run_simulation(
+            profile=args.profile,
+            controller=controller,
+            seed=args.seed,
+            stand=args.stand,
+            controller_rate_hz=args.rate,
+            model_error=err,
+            physics_hz=args.physics_hz,
+            progress=bar.update if bar is not None else None,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _run_compare(args: argparse.Namespace, err: ModelError) -> int:
+    """Each controller on the same seed and vehicle; one summary (or JSON line) each."""
+    ok = True
+    for name in _compared(args.compare):
+        summary = _simulate(args, name, err).summary()
+        ok = ok and summary["status"] == SimStatus.COMPLETED.value
+        if args.json:
+            print(json.dumps(summary))
+        else:
+            _print_human(summary, None)
+    return 0 if ok else 1
 
 
 class _Bar:

@@ -8,7 +8,9 @@ import json
 import os
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -59,6 +61,8 @@ gain set (forward -> forward, pendulum-* -> pendulum, transition -> transition, 
 Positions are NED metres relative to the start point. Exit status: 0 when the flight completed,
 1 when it crashed or diverged, 2 on bad arguments.
 """
+
+T = TypeVar("T")
 
 STANDS = ("free", "thrust", "gimbal-long", "gimbal-rollyaw", "pendulum", "pendulum-wood")
 
@@ -127,31 +131,26 @@ def _register_model_error(parser: argparse.ArgumentParser) -> None:
         "--rotor-efficiency",
         action="append",
         metavar="I=F",
-        type=lambda t: parse_rotor_factor("--rotor-efficiency", t),
         help="rotor I (1-4) gives F times the thrust the maps predict (repeatable)",
     )
     g.add_argument(
         "--cg-offset-m",
         metavar="X,Y,Z",
-        type=lambda t: parse_triple("--cg-offset-m", t),
         help="true centre of gravity minus the nominal one, body FRD metres",
     )
     g.add_argument(
         "--payload-drop-kg",
         metavar="M@T",
-        type=lambda t: parse_at("--payload-drop-kg", t),
         help="carry M kg at the centre of gravity and release it at T s",
     )
     g.add_argument(
         "--wind-mps",
         metavar="X,Y,Z",
-        type=lambda t: parse_triple("--wind-mps", t),
         help="steady wind velocity NED, m/s",
     )
     g.add_argument(
         "--gust-mps",
         metavar="A@T",
-        type=lambda t: parse_at("--gust-mps", t),
         help="a 2 s 1-cos gust of peak A m/s at T s, along the wind (north without wind)",
     )
     g.add_argument(
@@ -182,12 +181,18 @@ def model_error_of(args: argparse.Namespace) -> ModelError:
         mass_scale=args.mass_scale,
         inertia_scale=args.inertia_scale,
         aero_scale=args.aero_scale,
-        rotor_factors=args.rotor_efficiency,
-        cg_offset_frd_m=args.cg_offset_m,
-        payload_drop=args.payload_drop_kg,
-        wind_ned_m_s=args.wind_mps,
-        gust=args.gust_mps,
+        rotor_factors=[parse_rotor_factor("--rotor-efficiency", t) for t in args.rotor_efficiency]
+        if args.rotor_efficiency
+        else None,
+        cg_offset_frd_m=_maybe(parse_triple, "--cg-offset-m", args.cg_offset_m),
+        payload_drop=_maybe(parse_at, "--payload-drop-kg", args.payload_drop_kg),
+        wind_ned_m_s=_maybe(parse_triple, "--wind-mps", args.wind_mps),
+        gust=_maybe(parse_at, "--gust-mps", args.gust_mps),
     )
+
+
+def _maybe(parse: Callable[[str, str], T], option: str, text: str | None) -> T | None:
+    return None if text is None else parse(option, text)
 
 
 def _run_suite(args: argparse.Namespace) -> int:

@@ -51,6 +51,7 @@ SCENARIOS: dict[str, Scenario] = {
         _case("rotor1-80", "rotor 1 at 80 % thrust", rotor_efficiency=(0.80, 1.0, 1.0, 1.0)),
         _case("rotor1-85", "rotor 1 at 85 % thrust", rotor_efficiency=(0.85, 1.0, 1.0, 1.0)),
         _case("cg-x-3cm", "CG 3 cm along body x (thrust axis)", cg_offset_frd_m=(0.03, 0, 0)),
+        _case("cg-y-2cm", "CG 2 cm along body y (span)", cg_offset_frd_m=(0, 0.02, 0)),
         _case("cg-y-3cm", "CG 3 cm along body y (span)", cg_offset_frd_m=(0, 0.03, 0)),
         _case("cg-z-3cm", "CG 3 cm along body z (wing normal)", cg_offset_frd_m=(0, 0, 0.03)),
         _case("mass-160", "mass x1.6", mass_scale=1.6),

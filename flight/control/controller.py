@@ -101,6 +101,9 @@ class ControllerParams:
     dyn_b_inv: Mat
     dyn_p: Mat
     dyn_gamma: Mat
+    """(5,) diagonal: p, r, rho_p, rho_r of eq. 3.87 and the constant entry."""
+    dyn_robust: RobustOptions
+    """robust options of the rate-loop law (projection with the gain set's bound)."""
     k_p_kin: Mat
     mixer_inverse: Mat
     """M^-1 of eq. 3.89 (precomputed)."""
@@ -125,7 +128,7 @@ class ControllerState:
     rate_ref: Mat
     """(2,) [p_ref, r_ref] of eq. 3.83."""
     k_dyn: Mat
-    """(4, 2) K^_dyn of eq. 3.86-3.87."""
+    """(5, 2) K^_dyn of eq. 3.86-3.87 (4 rows of the thesis + the constant entry)."""
     mode: ModeState = field(default_factory=ModeState)
     phi_cmd_rad: float = 0.0
     phi_rate_cmd_rad_s: float = 0.0
@@ -188,7 +191,8 @@ def design(
         dyn_b=dyn_b,
         dyn_b_inv=np.asarray(np.linalg.inv(dyn_b), dtype=np.float64),
         dyn_p=dyn_p,
-        dyn_gamma=np.asarray(la.gamma_dyn, dtype=np.float64),  # diagonal
+        dyn_gamma=np.append(la.gamma_dyn, la.gamma_dyn_bias),  # diagonal
+        dyn_robust=_rate_loop_robust(robust, la.dyn_projection_nm),
         k_p_kin=np.diag([la.k_p_kin_phi, la.k_p_kin_psi]),
         mixer_inverse=np.asarray(np.linalg.inv(geometry.matrix()), dtype=np.float64),
         b_kin_inverses=(
@@ -199,6 +203,17 @@ def design(
         robust=robust,
         rate_hz=rate_hz,
     )
+
+
+def _rate_loop_robust(robust: RobustOptions, bound_nm: float) -> RobustOptions:
+    """The rate loop's robust options: the controller's, plus projection when the gain set
+    bounds K_dyn (its columns are the moments of the two channels, N m per unit regressor);
+    the tighter bound wins when both ask for projection."""
+    if bound_nm <= 0.0:
+        return robust
+    if robust.projection:
+        bound_nm = min(bound_nm, robust.projection_bound)
+    return replace(robust, projection=True, projection_bound=bound_nm)
 
 
 @dataclass(frozen=True)
@@ -250,7 +265,7 @@ def initial_controller_state(
         lat_e_ref=np.array([fr.pos_err[1], fr.vel_err[1]]),
         lat_k=np.zeros((4, 1)),
         rate_ref=rates,
-        k_dyn=np.zeros((4, 2)),
+        k_dyn=np.zeros((5, 2)),
         mode=ModeState(mode=mode),
         phi_cmd_rad=phi_cmd,
     )
@@ -345,12 +360,18 @@ def step(
     mode_state = next_mode(g.mode_switch, state.mode, fr.theta_rad, dt_s, speed)
     mode = mode_state.mode
     switched = mode_state.switches != state.mode.switches
-    # Decision (switch policy): the adaptive laws run in quadcopter mode only, and after a
-    # wing-borne phase only once the vehicle is slow again (< ADAPT_RESUME_SPEED_M_S): they assume
-    # the hover plant; adapting wing-borne, or in the back-transition's flare at speed, wound the
-    # gains up and the vehicle climbed away (simulation, default model error).
+    # Decision (switch policy): the longitudinal and lateral-y laws run in quadcopter mode only,
+    # and after a wing-borne phase only once the vehicle is slow again (< ADAPT_RESUME_SPEED_M_S):
+    # they assume the hover plant; adapting wing-borne, or in the back-transition's flare at
+    # speed, wound the gains up and the vehicle climbed away (simulation, default model error).
+    # The rate loop's switched MRAC (eq. 3.83-3.88) adapts in both modes (its P_dyn is common to
+    # the two reference models, eq. 3.88, which is what Theorem 3.1 needs for V not to grow
+    # across a switch) unless the gain set holds it wing-borne (``dyn_biplane_regressor = "off"``,
+    # the transition set: docs/thesis-decisions.md "Adaptive laws").
     slow = _norm(np.asarray(est.vel_ned_m_s, dtype=float)) < ADAPT_RESUME_SPEED_M_S
-    adapt = adapt and mode == QUAD and (mode_state.switches == 0 or slow)
+    quad_adapt = mode == QUAD and (mode_state.switches == 0 or slow)
+    adapt_rates = adapt and (quad_adapt or g.lateral.dyn_biplane_regressor != "off")
+    adapt = adapt and quad_adapt
 
     # 2. longitudinal MRAC on the tracking errors
     # the pitch error the loop sees is limited (a pitch-rate limit): a step of the command by
@@ -506,7 +527,9 @@ def step(
         bk_inv, params.k_p_kin, rates, ang_rate_cmd, np.array([phi_acc_cmd, 0.0])
     )
     rho = lat.rho_command(params.dyn_b_inv, rl.a_dyn_ref, rate_cmd, rate_cmd_dot)
-    omega_dyn = np.concatenate([rates, rho])
+    omega_dyn = np.array([rates[0], rates[1], rho[0], rho[1], 1.0])  # + constant entry
+    if mode != QUAD and la.dyn_biplane_regressor == "bias":
+        omega_dyn[:4] = 0.0  # wing-borne: only the moment bias adapts (docs/thesis-decisions.md)
     k_dyn, rate_ref = state.k_dyn, state.rate_ref
     m_pd = -np.array(
         [
@@ -514,9 +537,9 @@ def step(
             rl.k_p_psi * ang_err[1] + rl.k_d_psi * (rates[1] - rate_cmd[1]),
         ]
     )
-    m_ad = k_dyn.T @ omega_dyn if adapt else np.zeros(2)
+    m_ad = k_dyn.T @ omega_dyn if adapt_rates else np.zeros(2)
     moments_xz = m_pd + m_ad  # eq. 3.86
-    if adapt:
+    if adapt_rates:
         rate_kd = adaptive_rate(  # eq. 3.87 (Gamma, not Gamma^-1: decision #7)
             k_dyn,
             params.dyn_gamma,
@@ -524,9 +547,9 @@ def step(
             rates - rate_ref,
             params.dyn_p,
             params.dyn_b,
-            params.robust,
+            params.dyn_robust,
         )
-        k_dyn = integrate_gain(k_dyn, rate_kd, dt_s, params.robust)
+        k_dyn = integrate_gain(k_dyn, rate_kd, dt_s, params.dyn_robust)
     rate_ref = rate_ref + dt_s * (rl.a_dyn_ref @ rate_ref + params.dyn_b @ rho)  # eq. 3.83
     if switched and g.mode_switch.adaptive_policy == "reset_rotational":
         k_dyn, rate_ref = np.zeros_like(k_dyn), rates.copy()
@@ -582,8 +605,21 @@ def step(
         "k_long_norm": _norm(long_state.k_tilde),
         "k_lat_norm": _norm(lat_k),
         "k_dyn_norm": _norm(k_dyn),
+        "moment_x_ad_nm": float(m_ad[0]),
+        "moment_z_ad_nm": float(m_ad[1]),
+        "lyapunov_dyn": _rate_loop_lyapunov(params, rates - rate_ref, k_dyn),
     }
     return new_state, ControllerOutput(clipped, tuple(saturated)), diagnostics
+
+
+def _rate_loop_lyapunov(params: ControllerParams, e: Mat, k_dyn: Mat) -> float:
+    """V = e^T P_dyn e + tr(K^T Gamma^-1 K) of the rate loop's law (eq. 3.88; the gains are
+    their own error against an ideal K of 0, which is the matched nominal case), entries with a
+    zero rate left out."""
+    g = params.dyn_gamma
+    live = g > 0
+    kk = float(np.sum(k_dyn[live] ** 2 / g[live, None]))
+    return float(e @ params.dyn_p @ e) + kk
 
 
 def with_time(state: ControllerState, t_s: float) -> ControllerState:

@@ -84,6 +84,14 @@ class LateralGains:
     q_y_diag: Mat
     q_dyn_diag: Mat
     theta_trim_biplane_rad: float
+    gamma_dyn_bias: float = 0.0
+    """rate of the constant entry added to eq. 3.87's regressor (the moment bias of a rotor
+    fault or a CG offset; DEFAULT, not in the thesis; 0 = the thesis's law)."""
+    dyn_projection_nm: float = 0.0
+    """projection bound of each column of K_dyn (0 = off): keeps the adaptive moment bounded."""
+    dyn_biplane_regressor: str = "full"
+    """"full": eq. 3.87's regressor in biplane mode too; "bias": only the constant entry there;
+    "off": the rate loop adapts in quadcopter mode only (K_dyn held wing-borne)."""
 
 
 @dataclass(frozen=True)
@@ -150,6 +158,17 @@ class GainSet:
     mode_switch: ModeSwitchGains
     model: ModelEstimate
     limits: Limits
+
+
+def _biplane_regressor(la: _Fields) -> str:
+    key = "dyn_biplane_regressor"
+    value = la.get(key) if key in la.data else "full"
+    if value not in BIPLANE_REGRESSORS:
+        raise la.err(key, f"expected one of {BIPLANE_REGRESSORS}, got {value!r}")
+    return str(value)
+
+
+BIPLANE_REGRESSORS = ("full", "bias", "off")
 
 
 class _Fields:
@@ -293,6 +312,9 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
             "q_y_diag",
             "q_dyn_diag",
             "theta_trim_biplane_rad",
+            "gamma_dyn_bias",
+            "dyn_projection_nm",
+            "dyn_biplane_regressor",
         }
     )
     lateral = LateralGains(
@@ -310,6 +332,11 @@ def parse_gain_set(data: Mapping[str, Any], path: str = "<memory>") -> GainSet:
         q_y_diag=la.array("q_y_diag", (2,), positive=True),
         q_dyn_diag=la.array("q_dyn_diag", (2,), positive=True),
         theta_trim_biplane_rad=la.number("theta_trim_biplane_rad", -1.4, 1.4),
+        gamma_dyn_bias=la.number("gamma_dyn_bias", 0.0) if "gamma_dyn_bias" in la.data else 0.0,
+        dyn_projection_nm=(
+            la.number("dyn_projection_nm", 0.0) if "dyn_projection_nm" in la.data else 0.0
+        ),
+        dyn_biplane_regressor=_biplane_regressor(la),
     )
 
     ms = root.table("mode_switch")

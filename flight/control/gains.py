@@ -243,7 +243,8 @@ def _rate_loop(f: _Fields) -> RateLoopGains:
     f.check_known({"k_p_phi", "k_d_phi", "k_p_psi", "k_d_psi", "a_dyn_ref"})
     return RateLoopGains(
         k_p_phi=f.number("k_p_phi", 0.0),
-        k_d_phi=f.number("k_d_phi", 0.0),
+        # negative allowed: Appendix A prints K_dphi = -0.10 (the appendix-a set flies it as is)
+        k_d_phi=f.number("k_d_phi", -1.0),
         k_p_psi=f.number("k_p_psi", 0.0),
         k_d_psi=f.number("k_d_psi", 0.0),
         a_dyn_ref=_hurwitz(f, "a_dyn_ref"),

@@ -59,6 +59,17 @@ DIVERGED_POS_M = 100.0
 DIVERGED_RATE_RAD_S = 60.0
 CRASH_SPEED_M_S = 2.0
 CRASH_TILT_RAD = math.radians(60.0)
+STAND_STOP_RAD = {
+    "gimbal-long": math.radians(35.0),
+    "gimbal-rollyaw": math.radians(35.0),
+    "pendulum": math.radians(35.0),
+    "pendulum-wood": math.radians(35.0),
+}
+"""Tilt of the thrust axis from upright at which a stand's hard stop holds the vehicle.
+
+Decision (not in the thesis, which gives no range of motion): a tie-rod end, and the gimbal
+brackets of Fig. 4.6-4.7, stop at about 35 deg; a run that reaches it has toppled onto the stop
+and is ``failed`` (the physics does not model the stop, so nothing after it is meaningful)."""
 
 
 class SimStatus(enum.Enum):
@@ -67,6 +78,8 @@ class SimStatus(enum.Enum):
     COMPLETED = "completed"
     DIVERGED = "diverged"
     CRASHED = "crashed"
+    FAILED = "failed"
+    """on a stand: toppled onto the stand's hard stop."""
     CONTROLLER_ERROR = "controller_error"
 
 
@@ -399,6 +412,14 @@ def _check(
             SimStatus.DIVERGED,
             f"body rate above {DIVERGED_RATE_RAD_S:.0f} rad/s at t = {t_s:.2f} s",
         )
+    stop = STAND_STOP_RAD.get(sim.stand)
+    if stop is not None:
+        tilt = tilt_from_hover_rad(x[X_Q : X_Q + 4])
+        if tilt >= stop:
+            return SimStatus.FAILED, (
+                f"toppled onto the {sim.stand} stand's hard stop ({math.degrees(tilt):.0f} deg "
+                f"from upright) at t = {t_s:.2f} s"
+            )
     if contact:
         q = x[X_Q : X_Q + 4]
         tilt = tilt_from_hover_rad(q)

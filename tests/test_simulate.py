@@ -157,3 +157,19 @@ def test_time_history_as_mcap_read_back_by_the_mcap_library(tmp_path: Path) -> N
     assert counts["/truth"] == n and counts["/command"] == n and counts["/pose"] == n
     assert last is not None
     np.testing.assert_allclose(last["pos_ned_m"], r.pos_ned_m[-1], atol=1e-9)
+
+
+def test_a_toppled_stand_run_is_failed_with_a_reason() -> None:
+    """Flight gains on the wooden pendulum topple onto its hard stop: "failed", not completed."""
+    r = run_simulation(
+        "pendulum-balance", "mrac", stand="pendulum-wood", controller_options={"gain_set": "hover"}
+    )
+    assert r.status is SimStatus.FAILED
+    assert "hard stop" in r.reason and "pendulum-wood" in r.reason
+    assert r.summary()["status"] == "failed"
+    steel = run_simulation(
+        "pendulum-balance", "mrac", stand="pendulum", controller_options={"gain_set": "hover"}
+    )
+    assert steel.status is SimStatus.COMPLETED, (
+        steel.reason
+    )  # the flight gains hold the steel stand

@@ -28,11 +28,16 @@ STANDS: dict[str, int] = {
 class StandParams:
     """Joint of a stand: pivot (body FRD, m), viscous (N m s/rad) and Coulomb (N m) friction.
 
-    ``pendulum``: steel stand of Ch. 4.3.3, tie-rod end 0.2 m below the centre of mass in hover
-    (along -x body), light friction. ``pendulum-wood``: the first wooden stand, whose joint friction
-    made the attitude gains about 4 times the flight gains; modelled as joint friction an order of
-    magnitude above the steel stand's plus a Coulomb torque of 0.25 N m (a quarter of the roll
-    authority), which a controller can only fight with much higher gains.
+    Decision (Ch. 4.3.3 gives no dimensions; docs/thesis-decisions.md "Pendulum stands"): the
+    models are chosen to reproduce the chapter's account, that the steel stand's gains go to
+    flight and the wooden stand needed about 4 times the flight gains. ``pendulum`` (steel,
+    tie-rod end): pivot 0.1 m below the centre of mass in hover (along -x body), light friction;
+    the hover (flight) gain set balances it. ``pendulum-wood`` (framing lumber, 3-D printed
+    bushings): pivot 0.45 m below, heavy viscous friction (0.08 N m s/rad) and 0.02 N m Coulomb;
+    gravity's tipping stiffness m g l (10.6 N m/rad nominal, 12.2 at the default mass error) then needs the
+    flight gains x4 (x1, x2 and x3 topple onto the hard stop). Joint friction alone cannot make
+    a stand need more gain: it steadies the vehicle (with 0.25 N m of Coulomb friction the flight
+    gains balanced the wooden stand), so the difference is carried by the pivot's depth.
     """
 
     pivot_frd_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -45,8 +50,8 @@ STAND_JOINTS: dict[str, StandParams] = {
     "thrust": StandParams(),
     "gimbal-long": StandParams(viscous_nms=0.002, coulomb_nm=0.002),
     "gimbal-rollyaw": StandParams(viscous_nms=0.002, coulomb_nm=0.002),
-    "pendulum": StandParams((-0.2, 0.0, 0.0), viscous_nms=0.003, coulomb_nm=0.005),
-    "pendulum-wood": StandParams((-0.2, 0.0, 0.0), viscous_nms=0.08, coulomb_nm=0.25),
+    "pendulum": StandParams((-0.1, 0.0, 0.0), viscous_nms=0.003, coulomb_nm=0.005),
+    "pendulum-wood": StandParams((-0.45, 0.0, 0.0), viscous_nms=0.08, coulomb_nm=0.02),
 }
 
 GROUND_STIFFNESS_N_M = 3000.0

@@ -123,12 +123,12 @@ class Simulator:
           centre of mass, rotation about body y (pitch) only (Ch. 4.3.2, Fig. 4.6);
         - "gimbal-rollyaw": the roll-yaw configuration: rotations about body x and z only, pitch
           locked in hover (Fig. 4.7);
-        - "pendulum": inverted pendulum, steel stand: a tie-rod-end pivot 0.2 m below the centre
+        - "pendulum": inverted pendulum, steel stand: a tie-rod-end pivot 0.1 m below the centre
           of mass (along -x body) is fixed, all three rotations free, light joint friction
           (Ch. 4.3.3);
-        - "pendulum-wood": the first wooden pendulum: same pivot, heavy joint friction (viscous
-          0.08 N m s/rad + Coulomb 0.25 N m), which is why its attitude gains had to be ~4x the
-          flight gains (see ``flight.sim.packing.STAND_JOINTS``).
+        - "pendulum-wood": the first wooden pendulum: pivot 0.45 m below, heavy viscous joint
+          friction, which is why its attitude gains had to be ~4x the flight gains (see
+          ``flight.sim.packing.StandParams``).
     seed
         Seeds the sensor noise; same seed, same result.
     physics_hz

@@ -10,7 +10,7 @@
   about body x, vertical in hover) carrying a roll axle and inner ring along body z.
 - ``pendulum`` / ``pendulum-wood``: the inverted-pendulum stands (Ch. 4.3.3, Fig. 4.9 welded steel
   tube, Fig. 4.8 framing lumber): a post from the floor up to the pivot, which sits
-  ``STAND_JOINTS[...].pivot_frd_m`` (0.2 m below the centre of mass in hover) from the vehicle.
+  ``STAND_JOINTS[...].pivot_frd_m`` (0.1 m steel, 0.45 m wood below the centre of mass in hover) from the vehicle.
 
 Positions: fixed parts (names under ``/stand``) in the world (NED, m), laid out about the mount
 point (the stand's fixed joint: the centre of mass on the thrust stand and the gimbals, the pivot

@@ -70,8 +70,9 @@ def test_pendulum_rod_ends_at_the_models_pivot(name: str) -> None:
     q = hover_quat(YAW_RAD)
     pivot_frd = np.asarray(STAND_JOINTS[name].pivot_frd_m)
     pivot_ned = POS_NED_M + quat_to_rotation(q) @ pivot_frd
-    # the model's pivot: 0.2 m below the centre of mass in hover
-    assert pivot_ned[2] - POS_NED_M[2] == pytest.approx(-pivot_frd[0]) == pytest.approx(0.2)
+    # the model's pivot: 0.1 m (steel) / 0.45 m (wood) below the centre of mass in hover
+    depth = {"pendulum": 0.1, "pendulum-wood": 0.45}[name]
+    assert pivot_ned[2] - POS_NED_M[2] == pytest.approx(-pivot_frd[0]) == pytest.approx(depth)
     parts = parts_of(name, q)
     top, bottom = sorted(ends_of(parts["/stand/rod"]), key=lambda e: e[2])
     np.testing.assert_allclose(top, pivot_ned, atol=1e-12)

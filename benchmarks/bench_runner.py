@@ -1,6 +1,6 @@
 """Runner tick lateness over loopback MAVLink at 100 Hz and 400 Hz (target: p99 < 1 ms at 100 Hz).
 
-Each case starts LINK's simulated PX4-like vehicle in real time (``qrbp sim`` in its own process, as
+Each case starts the simulated PX4-like vehicle in real time (``qrbp sim`` in its own process, as
 a Pixhawk is its own computer; ``--vehicle inproc`` serves it from this process instead, where its
 physics competes with the loop for the GIL), connects the pymavlink Vehicle over loopback UDP and
 flies the hover profile with the controller ``qrbp fly`` uses, through
@@ -35,7 +35,7 @@ def _free_udp_port() -> int:
 
 @contextlib.contextmanager
 def _vehicle(kind: str, rate_hz: float) -> Iterator[Any]:
-    from flight.link import open_vehicle
+    from flight.connect import open_vehicle
 
     telemetry_hz = max(100.0, rate_hz)
     if kind == "inproc":
@@ -44,7 +44,7 @@ def _vehicle(kind: str, rate_hz: float) -> Iterator[Any]:
     else:
         port = _free_udp_port()
         proc = subprocess.Popen(
-            [sys.executable, "-m", "qrbp", "sim", "--url", f"udpin:127.0.0.1:{port}"],
+            [sys.executable, "-m", "qrbp", "sim", "--connect", f"udpin:127.0.0.1:{port}"],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )

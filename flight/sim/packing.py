@@ -7,52 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from flight.errors import ConfigError
 from flight.model.aero import AeroTable, build_table
 from flight.model.frames import hover_quat
 from flight.model.params import GRAVITY_M_S2, VehicleParams
 from flight.model.rotor import u_full
 from flight.sim import _kernel as k
-
-STANDS: dict[str, int] = {
-    "free": k.STAND_FREE,
-    "thrust": k.STAND_CLAMPED,
-    "gimbal-long": k.STAND_GIMBAL_LONG,
-    "gimbal-rollyaw": k.STAND_GIMBAL_ROLLYAW,
-    "pendulum": k.STAND_PENDULUM,
-    "pendulum-wood": k.STAND_PENDULUM,
-}
-
-
-@dataclass(frozen=True)
-class StandParams:
-    """Joint of a stand: pivot (body FRD, m), viscous (N m s/rad) and Coulomb (N m) friction.
-
-    Decision (Ch. 4.3.3 gives no dimensions; docs/thesis-decisions.md "Pendulum stands"): the
-    models are chosen to reproduce the chapter's account, that the steel stand's gains go to
-    flight and the wooden stand needed about 4 times the flight gains. ``pendulum`` (steel,
-    tie-rod end): pivot 0.1 m below the centre of mass in hover (along -x body), light friction;
-    the hover (flight) gain set balances it. ``pendulum-wood`` (framing lumber, 3-D printed
-    bushings): pivot 0.45 m below, heavy viscous friction (0.08 N m s/rad) and 0.02 N m Coulomb;
-    gravity's tipping stiffness m g l (10.6 N m/rad nominal, 12.2 at the default mass error) then needs the
-    flight gains x4 (x1, x2 and x3 topple onto the hard stop). Joint friction alone cannot make
-    a stand need more gain: it steadies the vehicle (with 0.25 N m of Coulomb friction the flight
-    gains balanced the wooden stand), so the difference is carried by the pivot's depth.
-    """
-
-    pivot_frd_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    viscous_nms: float = 0.0
-    coulomb_nm: float = 0.0
-
-
-STAND_JOINTS: dict[str, StandParams] = {
-    "free": StandParams(),
-    "thrust": StandParams(),
-    "gimbal-long": StandParams(viscous_nms=0.002, coulomb_nm=0.002),
-    "gimbal-rollyaw": StandParams(viscous_nms=0.002, coulomb_nm=0.002),
-    "pendulum": StandParams((-0.1, 0.0, 0.0), viscous_nms=0.003, coulomb_nm=0.005),
-    "pendulum-wood": StandParams((-0.45, 0.0, 0.0), viscous_nms=0.08, coulomb_nm=0.02),
-}
+from flight.sim.stands import STAND_JOINTS, stand_code
 
 GROUND_STIFFNESS_N_M = 3000.0
 GROUND_DAMPING_N_S_M = 60.0
@@ -82,12 +42,6 @@ class Geometry:
             float(t.alpha_rad[0]),
             t.step_rad,
         )
-
-
-def stand_code(stand: str) -> int:
-    if stand not in STANDS:
-        raise ConfigError(f"stand {stand!r}: expected one of {', '.join(STANDS)}")
-    return STANDS[stand]
 
 
 def build_geometry(

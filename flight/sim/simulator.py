@@ -33,15 +33,14 @@ from flight.model.params import VehicleParams, load_vehicle
 from flight.sim import _kernel as k
 from flight.sim.mixing import CompiledMixer
 from flight.sim.model_error import NOMINAL_VEHICLE, ModelError
-from flight.sim.packing import (
-    build_geometry,
-    initial_state,
-    pack_params,
-    stand_code,
-)
+from flight.sim.packing import build_geometry, initial_state, pack_params
+from flight.sim.stands import stand_code
 from flight.types import ActuatorInputs, StateEstimate
 
 Array = NDArray[np.float64]
+
+PHYSICS_HZ = 1000.0
+"""Default RK4 rate (why RK4 at 1 kHz: the module docstring)."""
 
 
 @dataclass(frozen=True)
@@ -128,7 +127,7 @@ class Simulator:
           (Ch. 4.3.3);
         - "pendulum-wood": the first wooden pendulum: pivot 0.45 m below, heavy viscous joint
           friction, which is why its attitude gains had to be ~4x the flight gains (see
-          ``flight.sim.packing.StandParams``).
+          ``flight.sim.stands.StandParams``).
     seed
         Seeds the sensor noise; same seed, same result.
     physics_hz
@@ -150,7 +149,7 @@ class Simulator:
         params: VehicleParams | None = None,
         stand: str = "free",
         seed: int = 0,
-        physics_hz: float = 1000.0,
+        physics_hz: float = PHYSICS_HZ,
         *,
         mass_scale: float = 1.0,
         inertia_scale: float = 1.0,
@@ -384,7 +383,7 @@ class BatchSimulator:
         params: VehicleParams | None = None,
         stand: str = "free",
         seed: int = 0,
-        physics_hz: float = 1000.0,
+        physics_hz: float = PHYSICS_HZ,
         *,
         mass_scale: float | Array = 1.0,
         inertia_scale: float | Array = 1.0,

@@ -1,4 +1,4 @@
-"""The stand runner on the real simulated stand: MODEL's flight model behind LINK's PX4-like
+"""The stand runner on the real simulated stand: the flight model behind the PX4-like
 MAVLink endpoint (loopback UDP, lockstep), the simulated cells behind real CAN frames (python-can
 virtual bus). Faults: a cell silent mid-sweep, garbage frames, the MAVLink link dropping, the
 battery leaving its window. Each: outputs zero, journal intact, resume finishes the same fit."""
@@ -20,7 +20,7 @@ from bench.journal import Journal, read_journal
 from bench.plans.stand import StandConfig, StandGrids, characterization_plan
 from bench.rig import load_rig
 from bench.runner import STAND_PARAMS, AutoOperator, RunnerConfig, StandRunner, journal_header
-from bench.sim_env import make_simulator, open_sim_session
+from bench.sim_env import open_sim_session, rig_simulator
 from flight.types import ActuatorInputs
 from tests.runner.proxy import UdpProxy
 
@@ -109,7 +109,8 @@ def test_small_characterization_completes_and_restores(session, tmp_path) -> Non
     thrust = [np.mean([c.mean for c in r.cells]) for r in res.results[:4]]
     assert np.all(np.diff(thrust) > 0)
     fit = fit_of(res.results)
-    # positive U2 gives positive M_x^P (THESIS_MAP #1), positive U3 positive M_y^P, U4 M_z^P
+    # positive U2 gives positive M_x^P, positive U3 positive M_y^P, U4 M_z^P
+    # (docs/thesis-decisions.md #1)
     for name in ("U2", "U3", "U4"):
         d = fit.data[name]
         assert np.all(np.sign(d.quantity[d.u > 0]) == 1), name
@@ -215,7 +216,7 @@ class SaggingSimulator:
 
 def test_battery_below_window_suspends_and_resumes(tmp_path) -> None:
     rig = rig_fast()
-    sim = SaggingSimulator(make_simulator(rig))
+    sim = SaggingSimulator(rig_simulator(rig))
     s = open_sim_session(rig, fast=True, tick_s=TICK_S, simulator=sim)
     try:
         plan = characterization_plan(StandConfig(rig, SMALL))

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from flight.model.params import VehicleParams, load_vehicle
+from flight.sim.model_error import ModelError
 from flight.sim.simulator import PHYSICS_HZ, EstimatorConfig, Simulator
 
 
@@ -52,11 +53,13 @@ def make_simulator(
     inertia_scale: float = 1.0,
     aero_scale: float = 1.0,
     estimator: EstimatorConfig | None = None,
+    model_error: ModelError | None = None,
 ) -> Simulator:
     """The flight model on ``stand`` (one of :data:`flight.sim.stands.STANDS`).
 
     ``params``: the vehicle (default ``load_vehicle()``); ``supply``: power it from a bench supply
-    instead of its battery; the scales multiply the vehicle's mass, inertia and wing forces.
+    instead of its battery; the scales multiply the vehicle's mass, inertia and wing forces;
+    ``model_error`` adds the other model errors (:mod:`flight.sim.model_error`).
     Raises :class:`flight.errors.ConfigError` for an unknown stand or a bad physics rate.
     """
     vehicle = params if params is not None else load_vehicle()
@@ -71,4 +74,5 @@ def make_simulator(
         inertia_scale=inertia_scale,
         aero_scale=aero_scale,
         estimator=estimator,
+        model_error=model_error,
     )

@@ -5,6 +5,7 @@
     vehicle = open_vehicle("sim:?lockstep=1")           # in-process simulated PX4 on loopback
     vehicle = open_vehicle("udpin:0.0.0.0:14540")       # PX4 SITL / companion computer port
     vehicle = open_vehicle("/dev/ttyACM0:921600", backend="mavsdk")
+    vehicle = open_vehicle("dds:0?setpoints=motors")     # PX4 v1.15+ over its uXRCE-DDS bridge
     vehicle.connect()
 
 Backends are imported lazily (a name -> module table), so using pymavlink never loads MAVSDK.
@@ -22,7 +23,10 @@ from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry, Vehi
 BACKENDS: dict[str, tuple[str, str]] = {
     "pymavlink": ("flight.link.pymavlink_vehicle", "PymavlinkVehicle"),
     "mavsdk": ("flight.link.mavsdk_vehicle", "MavsdkVehicle"),
+    "dds": ("flight.link.dds_vehicle", "DdsVehicle"),
 }
+DDS_BACKEND = "dds"
+"""``dds:`` URLs always use the DDS backend (MAVLink backends do not speak DDS)."""
 
 __all__ = [
     "BACKENDS",
@@ -42,6 +46,7 @@ def open_vehicle(
     simulator: Any = None,
     signing_key: bytes | None = None,
     telemetry_hz: float = 100.0,
+    setpoints: str | None = None,
 ) -> Vehicle:
     """A :class:`Vehicle` for ``url`` (not yet connected: call ``connect()``).
 
@@ -60,10 +65,20 @@ def open_vehicle(
         ``signing_key=HEX`` the client uses the server's key unless one is given here.
     telemetry_hz:
         ODOMETRY rate asked of the vehicle.
+    setpoints:
+        For ``dds:`` only: ``thrust-torque`` or ``motors`` (overrides the URL's ``setpoints=``).
     """
     if backend not in BACKENDS:
         raise ConfigError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     parsed = parse_url(url) if isinstance(url, str) else url
+    if parsed.scheme == "dds":
+        if simulator is not None or signing_key is not None:
+            raise ConfigError(f"link URL {parsed}: no simulator or signing key on a dds: link")
+        module_name, class_name = BACKENDS[DDS_BACKEND]
+        dds_cls = getattr(importlib.import_module(module_name), class_name)
+        return dds_cls(parsed, setpoints=setpoints, telemetry_hz=telemetry_hz)  # type: ignore[no-any-return]
+    if setpoints is not None:
+        raise ConfigError(f"link URL {parsed}: --setpoints applies to dds: links only")
     module_name, class_name = BACKENDS[backend]
     vehicle_cls = getattr(importlib.import_module(module_name), class_name)
     if parsed.scheme != "sim":

@@ -10,6 +10,8 @@ Accepted forms::
                            ``...?baud=BAUD``); default 57600 baud
     sim:[?stand=thrust&lockstep=1&speed=2&seed=0]
                            an in-process simulated vehicle on loopback
+    dds:DOMAIN[?ns=/px4_1&setpoints=motors&px4=1.16&iface=eth0&mavlink=URL]
+                           PX4 v1.15+ over its uXRCE-DDS bridge (options: flight.link.dds.url)
 
 MAVSDK's ``udpin://`` style (with ``//``) is accepted too.
 """
@@ -21,7 +23,7 @@ from urllib.parse import parse_qsl
 
 from flight.errors import ConfigError
 
-SCHEMES = ("udpin", "udpout", "tcp", "tcpin", "serial", "sim")
+SCHEMES = ("udpin", "udpout", "tcp", "tcpin", "serial", "sim", "dds")
 DEFAULT_BAUD = 57600
 
 
@@ -42,6 +44,9 @@ class LinkUrl:
         if self.scheme == "sim":
             query = "&".join(f"{k}={v}" for k, v in self.options.items())
             return "sim:" + (f"?{query}" if query else "")
+        if self.scheme == "dds":
+            query = "&".join(f"{k}={v}" for k, v in self.options.items())
+            return f"dds:{self.port}" + (f"?{query}" if query else "")
         return f"{self.scheme}:{self.host}:{self.port}"
 
     def mavsdk_url(self) -> str:
@@ -108,5 +113,9 @@ def parse_url(url: str) -> LinkUrl:
         return LinkUrl("sim", options=options)
     if scheme == "serial":
         return _serial(url, rest, options)
+    if scheme == "dds":
+        if not rest.isdigit() or int(rest) > 232:
+            raise ConfigError(f"link URL {url!r}: expected dds:DOMAIN with DOMAIN 0..232")
+        return LinkUrl("dds", port=int(rest), options=options)
     host, port = _host_port(url, rest)
     return LinkUrl(scheme, host=host, port=port, options=options)

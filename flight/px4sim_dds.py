@@ -35,7 +35,7 @@ import numpy as np
 from flight.errors import ConfigError
 from flight.link.dds import conventions as cv
 from flight.link.dds.node import PX4_READER_QOS, PX4_WRITER_QOS, DdsNode
-from flight.link.dds.topics import DEFAULT_PX4_VERSION, OUT_RATES_HZ
+from flight.link.dds.topics import DEFAULT_PX4_VERSION, OUT_RATES_HZ, TOPICS
 from flight.link.dds.types import zero_sample
 from flight.link.geo import to_p_frame
 from flight.link.sim_autopilot import ActuatorSetpoint, CommandResult
@@ -62,6 +62,7 @@ MAV_TYPE_VTOL_TAILSITTER_QUADROTOR = 20
 VEHICLE_TYPE_ROTARY_WING = 1
 BATTERY_PERIOD_S = 1.0 / OUT_RATES_HZ["battery_status"]
 STATUS_PERIOD_S = 1.0 / OUT_RATES_HZ["vehicle_status"]
+PUBLISHED = tuple(t.name for t in TOPICS if t.direction == "out")
 
 
 class ActuatedModel:
@@ -136,6 +137,7 @@ class DdsBridge:
         self._published_state: tuple[bool, FlightMode] | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._muted: set[str] = set()
         self.commands_received = 0
         self.publish_errors = 0
         self.last_error: Exception | None = None
@@ -148,8 +150,7 @@ class DdsBridge:
     def start(self) -> DdsBridge:
         node = self._node
         try:
-            for name in ("vehicle_odometry", "vehicle_attitude", "vehicle_local_position",
-                         "vehicle_status", "battery_status", "vehicle_command_ack"):  # fmt: skip
+            for name in PUBLISHED:
                 self._w[name] = node.writer(name, PX4_WRITER_QOS)
             node.reader("offboard_control_mode", PX4_READER_QOS, self._on_mode)
             node.reader("vehicle_thrust_setpoint", PX4_READER_QOS, self._on_thrust)
@@ -175,6 +176,20 @@ class DdsBridge:
         sim = self.server.simulator
         if isinstance(sim, ActuatedModel):
             self.server.simulator = sim._inner
+
+    def set_topic_enabled(self, name: str, enabled: bool) -> None:
+        """Stop or resume one published topic (a dead sensor or estimator, for failsafe tests;
+        the DDS counterpart of SET_MESSAGE_INTERVAL -1)."""
+        if name not in PUBLISHED:
+            raise ConfigError(f"DDS topic {name!r}: not published by the simulated vehicle")
+        if enabled:
+            self._muted.discard(name)
+        else:
+            self._muted.add(name)
+
+    def _write(self, name: str, sample: Any) -> None:
+        if name not in self._muted:
+            self._w[name].write(sample)
 
     @property
     def bad_samples(self) -> int:
@@ -224,7 +239,7 @@ class DdsBridge:
         pos = [float(x) for x in p.pos_ned_m]
         vel = [float(x) for x in p.vel_ned_m_s]
         if "vehicle_odometry" in names:
-            self._w["vehicle_odometry"].write(zero_sample(
+            self._write("vehicle_odometry", zero_sample(
                 "VehicleOdometry", v, timestamp=ts, timestamp_sample=ts, pose_frame=1,
                 position=pos, q=q, velocity_frame=1, velocity=vel,
                 angular_velocity=[float(x) for x in p.omega_frd_rad_s],
@@ -232,14 +247,14 @@ class DdsBridge:
                 velocity_variance=[1e-3] * 3, quality=100,
             ))  # fmt: skip
         if "vehicle_attitude" in names:
-            self._w["vehicle_attitude"].write(zero_sample(
+            self._write("vehicle_attitude", zero_sample(
                 "VehicleAttitude", v, timestamp=ts, timestamp_sample=ts, q=q,
                 delta_q_reset=[1.0, 0.0, 0.0, 0.0],
             ))  # fmt: skip
         if "vehicle_local_position" in names:
             heading = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
             home = self.server.home
-            self._w["vehicle_local_position"].write(zero_sample(
+            self._write("vehicle_local_position", zero_sample(
                 "VehicleLocalPosition", v, timestamp=ts, timestamp_sample=ts, xy_valid=True,
                 z_valid=True, v_xy_valid=True, v_z_valid=True, x=pos[0], y=pos[1], z=pos[2],
                 vx=vel[0], vy=vel[1], vz=vel[2], z_deriv=vel[2], heading=heading,
@@ -276,7 +291,7 @@ class DdsBridge:
         est = self.server._current_est()  # the latest estimate, no model access
         prearm = armed or not ap.prearm_failures(est, self._remaining)
         ts = self._sim_us()
-        self._w["vehicle_status"].write(zero_sample(
+        self._write("vehicle_status", zero_sample(
             "VehicleStatus", self.px4_version, timestamp=ts,
             arming_state=cv.ARMING_STATE_ARMED if armed else cv.ARMING_STATE_DISARMED,
             nav_state=cv.NAV_STATE.get(mode, 0), nav_state_user_intention=cv.NAV_STATE.get(mode, 0),
@@ -301,7 +316,7 @@ class DdsBridge:
 
     def _publish_battery(self) -> None:
         volts, remaining, n_cells = self._battery
-        self._w["battery_status"].write(zero_sample(
+        self._write("battery_status", zero_sample(
             "BatteryStatus", self.px4_version, timestamp=self._sim_us(), connected=True,
             voltage_v=volts, current_a=-1.0, current_average_a=-1.0, discharged_mah=-1.0,
             remaining=remaining, time_remaining_s=math.nan, temperature=math.nan,
@@ -376,7 +391,7 @@ class DdsBridge:
                 self.server._flush_events()
         else:
             result = CommandResult(cv.RESULT_UNSUPPORTED)
-        self._w["vehicle_command_ack"].write(zero_sample(
+        self._write("vehicle_command_ack", zero_sample(
             "VehicleCommandAck", self.px4_version, timestamp=self._sim_us(), command=command,
             result=int(result.result), target_system=int(msg.source_system),
             target_component=int(msg.source_component),

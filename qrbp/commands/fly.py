@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from flight.errors import ConfigError, LinkError, SafetyError
+from flight.link.dds.url import with_dds_options
 from flight.runner.runner import ControllerRunner, RunResult
 from flight.runner.states import RunnerState, Termination
 from flight.runner.summary import summarize
@@ -32,6 +33,8 @@ examples:
   qrbp sim &  qrbp fly --connect udpin:0.0.0.0:14540 --arm     a separate simulated vehicle
   qrbp fly --connect /dev/ttyACM0:921600                        checks only; add --arm to fly
   qrbp fly --arm --connect udpin:0.0.0.0:14540 --realtime-priority 50   SCHED_FIFO loop (root)
+  qrbp sim --dds-domain 7 &  qrbp fly --connect dds:7 --arm    PX4 v1.15 over uXRCE-DDS
+  qrbp fly --connect dds:0?ns=/px4_1 --setpoints motors --arm  direct motors (THR_MDL_FAC 0)
 
 Without --arm the command connects, runs the pre-flight checks and stops: arming is always an
 explicit decision. Exit codes: 0 landed and disarmed; 1 the flight was aborted (outputs zeroed,
@@ -47,7 +50,21 @@ def register(parser: argparse.ArgumentParser) -> None:
         default="sim:",
         metavar="URL",
         help="vehicle link: sim: (in-process simulated vehicle, default), udpin:HOST:PORT, "
-        "udpout:HOST:PORT, tcp:HOST:PORT or a serial device",
+        "udpout:HOST:PORT, tcp:HOST:PORT, a serial device, or dds:DOMAIN (PX4 v1.15+ over its "
+        "uXRCE-DDS bridge, e.g. dds:0?ns=/px4_1)",
+    )
+    parser.add_argument(
+        "--setpoints",
+        choices=("thrust-torque", "motors"),
+        default=None,
+        help="dds: offboard path: thrust-torque (PX4 allocates, default) or motors "
+        "(qrbp's mixer, ActuatorMotors; set THR_MDL_FAC 0)",
+    )
+    parser.add_argument(
+        "--px4-version", choices=("1.15", "1.16"), default=None, help="dds: PX4 message set"
+    )
+    parser.add_argument(
+        "--dds-interface", default=None, metavar="IFACE", help="dds: network interface"
     )
     parser.add_argument("--backend", choices=("pymavlink", "mavsdk"), default="pymavlink")
     src = parser.add_mutually_exclusive_group()
@@ -97,7 +114,12 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     trajectory, traj_source, attachments = _trajectory(args)
     controller = build_controller(args.controller, args.gain_set, args.rate)
-    url = _url(args.connect, args.lockstep, args.rate)
+    url = with_dds_options(
+        _url(args.connect, args.lockstep, args.rate),
+        setpoints=args.setpoints,
+        px4_version=args.px4_version,
+        interface=args.dds_interface,
+    )
     vehicle = _open_vehicle(url, args.backend, args.connect_timeout, args.rate)
     try:
         config = _config(args, url, traj_source)

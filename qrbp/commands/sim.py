@@ -25,6 +25,7 @@ examples:
   qrbp sim --stand thrust --can socketcand:127.0.0.1:29536   # thrust stand + simulated load cells
   qrbp sim --signing-key $(openssl rand -hex 32)             # refuse unsigned commands
   qrbp sim --params ~/qrbp/vehicle1.json     # parameters saved per vehicle
+  qrbp sim --dds-domain 0                    # also PX4 v1.15's uXRCE-DDS topics on DDS domain 0
 
 Connect with: qrbp fly --connect udpin:0.0.0.0:14540, MAVSDK (udpin://0.0.0.0:14540),
 QGroundControl or MAVProxy (udp 14550). Ctrl-C stops it (disarmed).
@@ -68,6 +69,14 @@ def register(parser: argparse.ArgumentParser) -> None:
         "--can",
         metavar="URL",
         help="with --stand thrust: also serve the simulated load cells there (bench)",
+    )
+    dds = parser.add_argument_group("DDS (PX4 v1.15+ uXRCE-DDS bridge topics, as PX4 + agent)")
+    dds.add_argument("--dds-domain", type=int, metavar="N", help="serve the topics on domain N")
+    dds.add_argument("--dds-ns", default="", metavar="NS", help="topic namespace, e.g. /px4_1")
+    dds.add_argument("--px4-version", choices=("1.15", "1.16"), default="1.15",
+                     help="message definitions and topic names (1.16: _vN names)")  # fmt: skip
+    dds.add_argument(
+        "--dds-interface", metavar="IFACE", help="network interface (default loopback)"
     )
     parser.add_argument(
         "--duration", type=float, metavar="S", help="stop after S wall-clock seconds"
@@ -149,16 +158,37 @@ def _describe(server: Any, args: argparse.Namespace) -> dict[str, Any]:
         "params": args.params,
         "can": args.can,
         "system_id": server.system_id,
+        "dds_domain": args.dds_domain,
     }
 
 
+def _start_dds(server: Any, args: argparse.Namespace) -> Any:
+    if args.dds_domain is None:
+        return None
+    from flight.px4sim_dds import DdsBridge
+
+    bridge = DdsBridge(
+        server,
+        args.dds_domain,
+        px4_version=args.px4_version,
+        namespace=args.dds_ns,
+        interface=args.dds_interface,
+    ).start()
+    print(f"qrbp sim: serving {bridge.describe()}", file=sys.stderr, flush=True)
+    return bridge
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.dds_domain is not None and not 0 <= args.dds_domain <= 232:
+        raise ConfigError(f"--dds-domain {args.dds_domain}: expected 0..232")
     server = _build_server(args)
     stop_cells: Callable[[], None] | None = None
+    bridge: Any = None
     done = threading.Event()
     server.start()
     try:
         stop_cells = _start_load_cells(server, args)
+        bridge = _start_dds(server, args)
         if args.json:
             print(json.dumps(_describe(server, args)), flush=True)
         print(f"qrbp sim: serving {server.describe()}", file=sys.stderr, flush=True)
@@ -174,6 +204,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if stop_cells is not None:
             stop_cells()
+        if bridge is not None:
+            bridge.stop()
         server.stop()
     print(
         f"qrbp sim: stopped at t = {server.simulator.t_s:.2f} s simulated "

@@ -58,3 +58,28 @@ def dds_options(url: LinkUrl) -> DdsOptions:
         interface=opts.get("iface") or None,
         mavlink_url=opts.get("mavlink") or None,
     )
+
+
+def with_dds_options(
+    url: str,
+    *,
+    setpoints: str | None = None,
+    px4_version: str | None = None,
+    interface: str | None = None,
+) -> str:
+    """``url`` with the command line's DDS options added (``--setpoints``, ``--px4-version``,
+    ``--dds-interface``); they are refused on a non-``dds:`` URL."""
+    from flight.link.urls import parse_url
+
+    given = {"setpoints": setpoints, "px4": px4_version, "iface": interface}
+    extra = {k: v for k, v in given.items() if v is not None}
+    if not extra:
+        return url
+    parsed = parse_url(url)
+    if parsed.scheme != "dds":
+        flag = {"setpoints": "--setpoints", "px4": "--px4-version", "iface": "--dds-interface"}
+        raise ConfigError(f"{flag[next(iter(extra))]}: applies to dds: links only, not {url!r}")
+    options = {**parsed.options, **extra}
+    out = str(LinkUrl("dds", port=parsed.port, options=options))
+    dds_options(parse_url(out))  # validate the combination now, naming the bad value
+    return out

@@ -8,6 +8,7 @@ only primitive types and fixed arrays, which is all this parser accepts: anythin
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -87,8 +88,9 @@ def parse_msg(name: str, text: str, source: str = "") -> MsgDef:
     return MsgDef(name, tuple(fields), constants)
 
 
+@functools.cache
 def load_msg(version_dir: str, name: str) -> MsgDef:
-    """The vendored definition ``msg/<version_dir>/<name>.msg``."""
+    """The vendored definition ``msg/<version_dir>/<name>.msg`` (read once per process)."""
     path = MSG_DIR / version_dir / f"{name}.msg"
     try:
         text = path.read_text()

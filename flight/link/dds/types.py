@@ -47,15 +47,20 @@ def message_type(msg: str, px4_version: str = DEFAULT_PX4_VERSION) -> type[IdlSt
     return struct_for(message_def(msg, px4_version))
 
 
+@functools.cache
+def _zeros(msg: str, px4_version: str) -> tuple[tuple[str, Any, int | None], ...]:
+    out = []
+    for f in message_def(msg, px4_version).fields:
+        scalar: Any = False if f.type == "bool" else (0.0 if f.type.startswith("float") else 0)
+        out.append((f.name, scalar, f.array_len))
+    return tuple(out)
+
+
 def zero_sample(msg: str, px4_version: str = DEFAULT_PX4_VERSION, **values: Any) -> Any:
     """A sample with every field zero (False, 0, 0.0, arrays of zeros) except ``values``."""
-    definition = message_def(msg, px4_version)
-    kwargs: dict[str, Any] = {}
-    for f in definition.fields:
-        scalar: Any = False if f.type == "bool" else (0.0 if f.type.startswith("float") else 0)
-        kwargs[f.name] = scalar if f.array_len is None else [scalar] * f.array_len
-    unknown = set(values) - set(kwargs)
-    if unknown:
-        raise KeyError(f"{msg}: no field {sorted(unknown)[0]!r}")
+    kwargs = {name: z if n is None else [z] * n for name, z, n in _zeros(msg, px4_version)}
+    if not values.keys() <= kwargs.keys():
+        unknown = sorted(set(values) - set(kwargs))
+        raise KeyError(f"{msg}: no field {unknown[0]!r}")
     kwargs.update(values)
     return message_type(msg, px4_version)(**kwargs)

@@ -104,6 +104,8 @@ class DdsVehicle:
         self._on_close = on_close
         self._node: DdsNode | None = None
         self._writers: dict[str, Any] = {}
+        self._samples: dict[str, Any] = {}
+        self._send_lock = threading.Lock()
         self._mavlink: Any = None
         self._lock = threading.Lock()
         self._subscribers = Subscribers()
@@ -347,27 +349,13 @@ class DdsVehicle:
             commands = np.asarray(self._motor_mixer().mix(u).commands, dtype=float)
             self._publish_motors(commands.tolist())
             return
-        ts = self._timestamp_us()
-        v = self.options.px4_version
-        self._publish_mode(ts, thrust_and_torque=True)
-        self._writers["vehicle_thrust_setpoint"].write(
-            zero_sample(
-                "VehicleThrustSetpoint",
-                v,
-                timestamp=ts,
-                timestamp_sample=ts,
-                xyz=[0.0, 0.0, -float(u.u1)],
-            )  # fmt: skip
-        )
-        self._writers["vehicle_torque_setpoint"].write(
-            zero_sample(
-                "VehicleTorqueSetpoint",
-                v,
-                timestamp=ts,
-                timestamp_sample=ts,
-                xyz=[float(u.u2), float(u.u3), float(u.u4)],
-            )  # fmt: skip
-        )
+        with self._send_lock:
+            ts = self._timestamp_us()
+            self._publish_mode(ts, thrust_and_torque=True)
+            self._put("vehicle_thrust_setpoint", "VehicleThrustSetpoint", timestamp=ts,
+                      timestamp_sample=ts, xyz=[0.0, 0.0, -float(u.u1)])  # fmt: skip
+            self._put("vehicle_torque_setpoint", "VehicleTorqueSetpoint", timestamp=ts,
+                      timestamp_sample=ts, xyz=[float(u.u2), float(u.u3), float(u.u4)])  # fmt: skip
 
     def send_motor_commands(self, commands: Sequence[float]) -> None:
         """Direct motor commands (0..1 each, NaN = stopped), bypassing qrbp's mixer (stand sweeps).
@@ -383,23 +371,26 @@ class DdsVehicle:
             raise SafetyError(f"motor commands {values}: expected 0..1 or NaN (stop)")
         self._publish_motors(values)
 
+    def _put(self, topic: str, msg: str, **values: Any) -> None:
+        """Write ``values`` into this topic's reusable sample and publish it (the caller holds
+        ``_send_lock``; a sample is serialized by ``write``, so reusing it is safe)."""
+        sample = self._samples.get(topic)
+        if sample is None:
+            sample = self._samples[topic] = zero_sample(msg, self.options.px4_version)
+        for name, value in values.items():
+            setattr(sample, name, value)
+        self._writers[topic].write(sample)
+
     def _publish_mode(self, ts: int, **flags: bool) -> None:
-        self._writers["offboard_control_mode"].write(
-            zero_sample("OffboardControlMode", self.options.px4_version, timestamp=ts, **flags)
-        )
+        paths = {"thrust_and_torque": False, "direct_actuator": False, **flags}
+        self._put("offboard_control_mode", "OffboardControlMode", timestamp=ts, **paths)
 
     def _publish_motors(self, commands: Sequence[float]) -> None:
-        ts = self._timestamp_us()
-        self._publish_mode(ts, direct_actuator=True)
-        self._writers["actuator_motors"].write(
-            zero_sample(
-                "ActuatorMotors",
-                self.options.px4_version,
-                timestamp=ts,
-                timestamp_sample=ts,
-                control=cv.motor_controls(commands),
-            )  # fmt: skip
-        )
+        with self._send_lock:
+            ts = self._timestamp_us()
+            self._publish_mode(ts, direct_actuator=True)
+            self._put("actuator_motors", "ActuatorMotors", timestamp=ts, timestamp_sample=ts,
+                      control=cv.motor_controls(commands))  # fmt: skip
 
     def _motor_mixer(self) -> Any:
         if self._mixer is None:

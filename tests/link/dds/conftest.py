@@ -59,10 +59,12 @@ def domain() -> Iterator[int]:
 class DdsSim:
     """The simulated PX4 (real flight model) with its DDS bridge on ``domain``."""
 
-    def __init__(self, domain: int, lockstep: bool = False, **server_kw: Any) -> None:
+    def __init__(
+        self, domain: int, lockstep: bool = False, stand: str = "free", **server_kw: Any
+    ) -> None:
         self.domain = domain
         self.server = SimVehicleServer(
-            make_simulator("free", 0), ["udpin:127.0.0.1:0"], lockstep=lockstep, **server_kw
+            make_simulator(stand, 0), ["udpin:127.0.0.1:0"], lockstep=lockstep, **server_kw
         ).start()
         try:
             self.bridge = DdsBridge(self.server, domain).start()

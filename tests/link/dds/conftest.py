@@ -60,14 +60,22 @@ class DdsSim:
     """The simulated PX4 (real flight model) with its DDS bridge on ``domain``."""
 
     def __init__(
-        self, domain: int, lockstep: bool = False, stand: str = "free", **server_kw: Any
+        self,
+        domain: int,
+        lockstep: bool = False,
+        stand: str = "free",
+        px4_version: str = "1.15",
+        namespace: str = "",
+        **server_kw: Any,
     ) -> None:
         self.domain = domain
         self.server = SimVehicleServer(
             make_simulator(stand, 0), ["udpin:127.0.0.1:0"], lockstep=lockstep, **server_kw
         ).start()
         try:
-            self.bridge = DdsBridge(self.server, domain).start()
+            self.bridge = DdsBridge(
+                self.server, domain, px4_version=px4_version, namespace=namespace
+            ).start()
         except BaseException:
             self.server.stop()
             raise

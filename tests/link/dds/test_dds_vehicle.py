@@ -229,3 +229,26 @@ def test_parameters_over_a_mavlink_link_beside_the_bridge(dds_sim: DdsSim) -> No
         assert dds_sim.server.params.get_float("THR_MDL_FAC") == 0.0
     finally:
         vehicle.close()
+
+
+def test_px4_v116_topics_and_a_namespace(domain: int, capsys) -> None:
+    """A v1.16 vehicle in a namespace: a v1.16 client flies it; a v1.15 link check is told why
+    it sees nothing it knows (vehicle_status_v1)."""
+    from qrbp.cli import main as qrbp_main
+
+    sim = DdsSim(domain, px4_version="1.16", namespace="/px4_2")
+    try:
+        assert qrbp_main(["link", "check", f"dds:{domain}?ns=/px4_2", "--duration", "1"]) == 1
+        out = capsys.readouterr().out
+        assert "rt/px4_2/fmu/out/vehicle_status_v1" in out and "try px4=1.16" in out
+        vehicle = connected(f"dds:{domain}?ns=/px4_2&px4=1.16")
+        try:
+            wait_for(lambda: vehicle.latest() is not None, 60.0, "first odometry")
+            vehicle.arm()
+            assert sim.server.armed
+            vehicle.disarm()
+            assert not sim.server.armed
+        finally:
+            vehicle.close()
+    finally:
+        sim.stop()

@@ -126,7 +126,34 @@ def run_check(options: DdsOptions, duration_s: float = 3.0) -> CheckReport:
     )
     report.rates_hz = {k: round(v / elapsed, 2) for k, v in counts.items()}
     report.problems = _problems(node, report)
+    if options.mavlink_url:
+        report.problems += _parameter_problems(options)
     return report
+
+
+def _parameter_problems(options: DdsOptions) -> list[str]:
+    """With a MAVLink link beside the bridge: the parameters each setpoint path depends on."""
+    from flight.errors import LinkError
+    from flight.link.pymavlink_vehicle import PymavlinkVehicle
+
+    side = PymavlinkVehicle(options.mavlink_url or "")
+    try:
+        side.connect(timeout_s=5.0)
+        fac = float(side.get_param("THR_MDL_FAC"))
+        loss_s = float(side.get_param("COM_OF_LOSS_T"))
+    except LinkError as err:
+        return [f"MAVLink link beside the bridge ({options.mavlink_url}): {err}"]
+    finally:
+        side.close()
+    problems = []
+    if options.setpoints == "motors" and fac != 0.0:
+        problems.append(
+            f"THR_MDL_FAC = {fac:g} on the motors path: PX4 would linearize qrbp's motor commands "
+            "a second time; set it to 0"
+        )
+    if not 0.0 < loss_s <= 2.0:
+        problems.append(f"COM_OF_LOSS_T = {loss_s:g} s: expected 0 < COM_OF_LOSS_T <= 2 s")
+    return problems
 
 
 def _problems(node: DdsNode, report: CheckReport) -> list[str]:

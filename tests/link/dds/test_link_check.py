@@ -46,3 +46,13 @@ def test_link_check_on_an_empty_domain_and_a_bad_url(domain: int, capsys) -> Non
     assert "is the MicroXRCEAgent running" in capsys.readouterr().out
     assert qrbp_main(["link", "check", "udpin:0.0.0.0:14540"]) == 2
     assert "inspects dds: links only" in capsys.readouterr().err
+
+
+def test_link_check_reads_the_path_parameters_over_mavlink(dds_sim: DdsSim, capsys) -> None:
+    side = f"udpout:127.0.0.1:{dds_sim.server.ports[0]}"
+    url = dds_sim.url(setpoints="motors", mavlink=side)
+    assert qrbp_main(["link", "check", url, "--duration", "1"]) == 1
+    assert "THR_MDL_FAC = 0.3 on the motors path" in capsys.readouterr().out
+    dds_sim.server.params.set("THR_MDL_FAC", 0.0)
+    qrbp_main(["link", "check", url, "--duration", "1"])
+    assert "THR_MDL_FAC" not in capsys.readouterr().out

@@ -181,6 +181,8 @@ class DdsVehicle:
         if self._node is not None:
             if self.setpoints == "motors":
                 self._publish_motors([math.nan] * 4)
+            self._writers.clear()
+            self._samples.clear()
             self._node.close()
         if self._mavlink is not None:
             self._mavlink.close()
@@ -252,7 +254,9 @@ class DdsVehicle:
     def _command(self, command: int, params: Sequence[float], timeout_s: float) -> None:
         """VehicleCommand with retries until its VehicleCommandAck; CommandDenied unless ACCEPTED."""
         _ = self.node  # raises when not connected
-        writer = self._writers["vehicle_command"]
+        writer = self._writers.get("vehicle_command")
+        if writer is None:
+            raise LinkError(f"{self.url}: closed")
         with self._ack_event:
             self._acks.clear()
         deadline = time.monotonic() + timeout_s
@@ -374,12 +378,15 @@ class DdsVehicle:
     def _put(self, topic: str, msg: str, **values: Any) -> None:
         """Write ``values`` into this topic's reusable sample and publish it (the caller holds
         ``_send_lock``; a sample is serialized by ``write``, so reusing it is safe)."""
+        writer = self._writers.get(topic)
+        if writer is None:
+            raise LinkError(f"{self.url}: not connected (closed, or connect() not called)")
         sample = self._samples.get(topic)
         if sample is None:
             sample = self._samples[topic] = zero_sample(msg, self.options.px4_version)
         for name, value in values.items():
             setattr(sample, name, value)
-        self._writers[topic].write(sample)
+        writer.write(sample)
 
     def _publish_mode(self, ts: int, **flags: bool) -> None:
         paths = {"thrust_and_torque": False, "direct_actuator": False, **flags}

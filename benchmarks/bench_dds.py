@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from flight.link import open_vehicle
+from flight.connect import open_vehicle
 from flight.link.dds.node import CLIENT_READER_QOS, PX4_WRITER_QOS, DdsNode
 from flight.link.dds.types import zero_sample
 from flight.types import ActuatorInputs
@@ -151,7 +151,7 @@ def runner_lateness(seconds: float) -> dict[str, Any]:
     for i, path in enumerate(("thrust-torque", "motors")):
         domain = DOMAIN_BASE + 3 + i
         proc = subprocess.Popen(
-            [sys.executable, "-m", "qrbp", "sim", "--url", "udpin:127.0.0.1:0",
+            [sys.executable, "-m", "qrbp", "sim", "--connect", "udpin:127.0.0.1:0",
              "--dds-domain", str(domain)],  # fmt: skip
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip

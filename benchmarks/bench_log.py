@@ -1,4 +1,4 @@
-"""Log benchmarks (issue 8): prints figures, asserts nothing.
+"""Log benchmarks: prints figures, asserts nothing.
 
 1. Sustained write rate of :class:`flight.log.recorder.Recorder` while generating a one-hour
    100 Hz flight (``/state``, ``/reference``, ``/command``, ``/timing``: 1.44 M JSON messages).
@@ -28,7 +28,7 @@ from flight.log import read_log  # noqa: E402
 from flight.log.plots import plot  # noqa: E402
 from flight.log.recorder import Recorder  # noqa: E402
 
-ULOGS = ROOT.parent / "shared" / "data" / "ulog"
+ULOGS = ROOT / "tests" / "data" / "ulog"
 
 
 def generate_flight(path: Path, minutes: float, rate_hz: float = 100.0) -> dict[str, float]:

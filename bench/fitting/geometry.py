@@ -1,8 +1,10 @@
-"""Moment arms of the rotors about the micro-controller axes x^P, y^P (THESIS_MAP #1, #2).
+"""Moment arms of the rotors about the micro-controller axes x^P, y^P.
 
-Decision (THESIS_MAP #2): the thesis's Alg. 4.2.2 writes l_x and Alg. 4.2.3 l_y with hand-made
-SIGN(i) tables, and the mixer row [-l_x, -l_x, 0, 0] of eq. 4.2 cannot make a pitch moment from
-equal thrusts. Instead of those, the arm of each rotor is derived from its position: a rotor at
+Decisions #1 and #2 of ``docs/thesis-decisions.md``.
+
+Decision (docs/thesis-decisions.md #2): the thesis's Alg. 4.2.2 writes l_x and Alg. 4.2.3 l_y with
+hand-made SIGN(i) tables, and the mixer row [-l_x, -l_x, 0, 0] of eq. 4.2 cannot make a pitch moment
+from equal thrusts. Instead of those, the arm of each rotor is derived from its position: a rotor at
 r = (x, y, z) in frame P (FRD-like: x forward, y right, z down; P is the Pixhawk's FRD body frame,
 see ``flight/model/frames.py``) pushes with F = -T z^P, so its moment is r x F = (-y T, x T, 0):
 
@@ -59,7 +61,7 @@ def quad_x_positions(arm_x_m: float, arm_y_m: float) -> Sequence[tuple[float, fl
 
 
 def arms_from_vehicle(params: object | None = None) -> MomentArms:
-    """Arms of MODEL's vehicle: rotor positions in body FRD (= J) rotated into P.
+    """Arms of the flight model's vehicle: rotor positions in body FRD (= J) rotated into P.
 
     Uses ``flight.model.frames.C_P_FROM_J`` (x^P = z^J, y^P = y^J, z^P = -x^J) and
     ``VehicleParams.rotor_positions_frd_m``; ``params`` defaults to ``load_vehicle()``.
@@ -68,5 +70,5 @@ def arms_from_vehicle(params: object | None = None) -> MomentArms:
     from flight.model.params import load_vehicle
 
     p = params if params is not None else load_vehicle()
-    pos_j = np.asarray(p.rotor_positions_frd_m(), dtype=float)  # type: ignore[attr-defined]
+    pos_j = np.asarray(p.rotor_positions_frd_m(), dtype=np.float64)  # type: ignore[attr-defined]
     return arms_from_positions(pos_j @ C_P_FROM_J.T)

@@ -6,6 +6,7 @@ import argparse
 import json
 
 from flight.errors import ConfigError
+from qrbp.commands import options
 
 EPILOG = """\
 examples:
@@ -18,10 +19,17 @@ Exit code 0 when everything qrbp needs is visible, 1 when something is missing (
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
-    sub = parser.add_subparsers(dest="link_command", metavar="ACTION", required=True)
-    check = sub.add_parser("check", help="watch the link and report what is seen and missing")
+    sub = parser.add_subparsers(
+        dest="link_command", metavar="ACTION", required=True, help="check: inspect a link"
+    )
+    check = sub.add_parser(
+        "check",
+        help="watch the link and report what is seen and missing",
+        formatter_class=options.HelpFormatter,
+        epilog=EPILOG,
+    )
     check.add_argument("url", metavar="URL", help="dds:DOMAIN[?ns=..&px4=..&iface=..]")
     check.add_argument("--duration", type=float, default=3.0, metavar="S", help="watch S seconds")
     check.add_argument("--json", action="store_true", help="print the report as JSON")

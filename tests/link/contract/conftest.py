@@ -18,7 +18,7 @@ from typing import Any
 
 import pytest
 
-from flight.link import open_vehicle
+from flight.connect import open_vehicle
 
 BACKENDS = ("pymavlink", "mavsdk", "dds:thrust-torque", "dds:motors")
 TARGETS = ("sim", pytest.param("hardware", marks=pytest.mark.hardware))
@@ -71,8 +71,8 @@ def _dds_vehicle(path: str, target: str, request: pytest.FixtureRequest) -> Iter
         v = open_vehicle(url, setpoints=path)
         stop: Any = None
     else:
-        from flight.link.sim_vehicle import SimVehicleServer
-        from flight.px4sim_dds import DdsBridge
+        from flight.px4sim.dds_bridge import DdsBridge
+        from flight.px4sim.vehicle import SimVehicleServer
         from flight.sim import Simulator
 
         from ..dds.conftest import DomainLease

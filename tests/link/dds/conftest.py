@@ -16,9 +16,9 @@ from typing import Any
 
 import pytest
 
-from flight.link.sim_url import make_simulator
-from flight.link.sim_vehicle import SimVehicleServer
-from flight.px4sim_dds import DdsBridge
+from flight.px4sim.dds_bridge import DdsBridge
+from flight.px4sim.vehicle import SimVehicleServer
+from flight.sim import make_simulator
 
 DOMAIN_RANGE = range(120, 232)
 

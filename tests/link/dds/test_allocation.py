@@ -11,7 +11,7 @@ from flight.link.dds.url import dds_options, with_dds_options
 from flight.link.urls import parse_url
 from flight.model.mixer import effectiveness_p
 from flight.model.params import load_vehicle
-from flight.px4sim_allocation import (
+from flight.px4sim.allocation import (
     ControlAllocator,
     RotorGeometry,
     effectiveness,

@@ -26,7 +26,7 @@ def qrbp(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess[str]
 
 def test_thrust_sweep_over_dds_like_hardware(domain: int, tmp_path: Path) -> None:
     sim = subprocess.Popen(
-        [sys.executable, "-m", "qrbp", "sim", "--stand", "thrust", "--url", "udpin:127.0.0.1:0",
+        [sys.executable, "-m", "qrbp", "sim", "--stand", "thrust", "--connect", "udpin:127.0.0.1:0",
          "--can", "socketcand:127.0.0.1:0", "--dds-domain", str(domain), "--json",
          "--duration", "150"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,

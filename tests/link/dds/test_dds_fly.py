@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from flight.link import open_vehicle
+from flight.connect import open_vehicle
 from flight.link.vehicle import FlightMode
 from flight.runner import (
     ControllerRunner,
@@ -159,7 +159,7 @@ def test_ctrl_c_in_qrbp_fly_over_dds_stops_and_disarms(domain: int) -> None:
 
 def test_qrbp_sim_dds_domain_serves_a_separate_process(domain: int) -> None:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "qrbp", "sim", "--url", "udpin:127.0.0.1:0", "--dds-domain",
+        [sys.executable, "-m", "qrbp", "sim", "--connect", "udpin:127.0.0.1:0", "--dds-domain",
          str(domain), "--dds-ns", "/px4_1", "--duration", "60", "--json"],  # fmt: skip
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
     )  # fmt: skip

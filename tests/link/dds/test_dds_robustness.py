@@ -13,7 +13,7 @@ from cyclonedds.idl import types as idl
 from cyclonedds.pub import DataWriter
 from cyclonedds.topic import Topic
 
-from flight.link import open_vehicle
+from flight.connect import open_vehicle
 from flight.link.dds import conventions as cv
 from flight.link.dds.node import CLIENT_STREAM_QOS, DdsNode
 from flight.link.dds.types import zero_sample

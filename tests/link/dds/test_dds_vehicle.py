@@ -10,8 +10,8 @@ import time
 import numpy as np
 import pytest
 
+from flight.connect import open_vehicle
 from flight.errors import LinkError, LinkTimeout
-from flight.link import open_vehicle
 from flight.link.dds.node import CLIENT_READER_QOS, DdsNode
 from flight.link.dds_vehicle import DdsVehicle
 from flight.link.errors import CommandDenied

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import time
 
-from flight.link import open_vehicle
+from flight.connect import open_vehicle
 from qrbp.cli import main as qrbp_main
 
 from .conftest import DdsSim

@@ -1,7 +1,7 @@
 """The simulated PX4 on DDS: ``qrbp sim --dds-domain N`` serves PX4 v1.15's bridge topics.
 
 What PX4 plus the MicroXRCEAgent would put on the domain, around the MAVLink simulated vehicle
-(:class:`flight.link.sim_vehicle.SimVehicleServer`, whose autopilot logic it shares):
+(:class:`flight.px4sim.vehicle.SimVehicleServer`, whose autopilot logic it shares):
 
 - out: vehicle_odometry (100 Hz), vehicle_attitude and vehicle_local_position (50 Hz) on
   simulated time; vehicle_status (5 Hz and at once on every arming or mode change) and
@@ -11,7 +11,7 @@ What PX4 plus the MicroXRCEAgent would put on the domain, around the MAVLink sim
   setpoint-stream clock, so OFFBOARD is entered only while a fresh stream (> 2 Hz) arrives and
   COM_OF_LOSS_T after it stops the failsafe (COM_OBL_RC_ACT) fires. ``thrust_and_torque``
   setpoints go through PX4's control allocation of this airframe's rotor geometry
-  (:mod:`flight.px4sim_allocation`), ``direct_actuator`` ActuatorMotors straight to the motors;
+  (:mod:`flight.px4sim.allocation`), ``direct_actuator`` ActuatorMotors straight to the motors;
   both then through THR_MDL_FAC's thrust model into the model's motor curve. NaN stops a motor;
   disarmed, every motor is stopped. vehicle_command runs the same commands as over MAVLink
   (arming with its pre-arm checks, modes, land, ...), each answered.
@@ -38,10 +38,10 @@ from flight.link.dds.node import PX4_READER_QOS, PX4_WRITER_QOS, DdsNode
 from flight.link.dds.topics import DEFAULT_PX4_VERSION, OUT_RATES_HZ, TOPICS
 from flight.link.dds.types import zero_sample
 from flight.link.geo import to_p_frame
-from flight.link.sim_autopilot import ActuatorSetpoint, CommandResult
-from flight.link.sim_vehicle import CELL_EMPTY_V, CELL_FULL_V, SimVehicleServer
 from flight.link.vehicle import FlightMode
-from flight.px4sim_allocation import ControlAllocator, motor_outputs, rotors_from_airframe
+from flight.px4sim.allocation import ControlAllocator, motor_outputs, rotors_from_airframe
+from flight.px4sim.autopilot import ActuatorSetpoint, CommandResult
+from flight.px4sim.vehicle import CELL_EMPTY_V, CELL_FULL_V, SimVehicleServer
 from flight.types import ActuatorInputs
 
 DDS_COMMANDS = (

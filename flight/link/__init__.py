@@ -1,5 +1,5 @@
 """The vehicle link: transports, MAVLink framing and signing, the ``Vehicle`` protocol and its
-client backends (pymavlink, MAVSDK).
+client backends (pymavlink, MAVSDK, and DDS for PX4's uXRCE-DDS bridge: :mod:`flight.link.dds`).
 
 Vehicles are opened by URL with :func:`flight.connect.open_vehicle`, which also starts the
 simulated PX4 (:mod:`flight.px4sim`) for ``sim:`` URLs; the link itself never imports the

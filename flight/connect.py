@@ -5,6 +5,7 @@
     vehicle = open_vehicle("sim:?lockstep=1")           # in-process simulated PX4 on loopback
     vehicle = open_vehicle("udpin:0.0.0.0:14540")       # PX4 SITL / companion computer port
     vehicle = open_vehicle("/dev/ttyACM0:921600", backend="mavsdk")
+    vehicle = open_vehicle("dds:0?setpoints=motors")     # PX4 v1.15+ over its uXRCE-DDS bridge
     vehicle.connect()
 
 Why this module sits above both :mod:`flight.link` and :mod:`flight.px4sim`: the simulated PX4 is
@@ -105,6 +106,7 @@ def open_vehicle(
     simulator: SimulatorLike | None = None,
     signing_key: bytes | None = None,
     telemetry_hz: float = 100.0,
+    setpoints: str | None = None,
 ) -> Vehicle:
     """A :class:`Vehicle` for ``url`` (not yet connected: call ``connect()``).
 
@@ -123,10 +125,22 @@ def open_vehicle(
         ``signing_key=HEX`` the client uses the server's key unless one is given here.
     telemetry_hz:
         ODOMETRY rate asked of the vehicle.
+    setpoints:
+        For ``dds:`` only: ``thrust-torque`` or ``motors`` (overrides the URL's ``setpoints=``).
+        A ``dds:`` URL always gets the DDS backend (:class:`~flight.link.dds_vehicle.DdsVehicle`):
+        the MAVLink backends do not speak DDS.
     """
     if backend not in BACKENDS:
         raise ConfigError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     parsed = parse_url(url) if isinstance(url, str) else url
+    if parsed.scheme == "dds":
+        if simulator is not None or signing_key is not None:
+            raise ConfigError(f"link URL {parsed}: no simulator or signing key on a dds: link")
+        from flight.link.dds_vehicle import DdsVehicle  # cyclonedds only for dds: links
+
+        return DdsVehicle(parsed, setpoints=setpoints, telemetry_hz=telemetry_hz)
+    if setpoints is not None:
+        raise ConfigError(f"link URL {parsed}: setpoints apply to dds: links only")
     served = _serve(parsed, simulator)
     with _stopped_on_error(served):
         vehicle = BACKENDS[backend](

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from flight.errors import ConfigError, LinkError, SafetyError
+from flight.link.dds.url import with_dds_options
 from flight.runner.runner import ControllerRunner, RunResult
 from flight.runner.states import RunnerState, Termination
 from flight.runner.summary import summarize
@@ -31,6 +32,8 @@ examples:
   qrbp sim &  qrbp fly --connect udpin:0.0.0.0:14540 --arm     a separate simulated vehicle
   qrbp fly --connect /dev/ttyACM0:921600                        checks only; add --arm to fly
   qrbp fly --arm --connect udpin:0.0.0.0:14540 --realtime-priority 50   SCHED_FIFO loop (root)
+  qrbp sim --dds-domain 7 &  qrbp fly --connect dds:7 --arm    PX4 v1.15 over uXRCE-DDS
+  qrbp fly --connect dds:0?ns=/px4_1 --setpoints motors --arm  direct motors (THR_MDL_FAC 0)
 
 Without --arm the command connects, runs the pre-flight checks and stops: arming is always an
 explicit decision. Exit codes: 0 landed and disarmed; 1 the flight was aborted (outputs zeroed,
@@ -44,6 +47,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
     options.connection(parser)
+    options.dds_link(parser)
     parser.add_argument(
         "--connect-timeout", type=float, default=10.0, metavar="S", help="link timeout, s"
     )
@@ -86,7 +90,12 @@ def run(args: argparse.Namespace) -> int:
     from flight.runner.session import FlightRequest, prepare_flight
 
     trajectory, traj_source, traj_files = _trajectory(args)
-    url = _url(args.connect, args.lockstep, args.rate_hz)
+    url = with_dds_options(
+        _url(args.connect, args.lockstep, args.rate_hz),
+        setpoints=args.setpoints,
+        px4_version=args.px4_version,
+        interface=args.dds_interface,
+    )
     flight = prepare_flight(  # refusals (calibration, flight area) before anything connects
         FlightRequest(
             trajectory=trajectory,

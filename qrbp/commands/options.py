@@ -170,7 +170,8 @@ def connection(
         default=default,
         help=help
         or "vehicle link: sim: (the simulated vehicle), udpin:HOST:PORT, udpout:HOST:PORT, "
-        "tcp:HOST:PORT or a serial device DEVICE:BAUD",
+        "tcp:HOST:PORT, a serial device DEVICE:BAUD, or dds:DOMAIN (PX4 v1.15+ over its "
+        "uXRCE-DDS bridge, e.g. dds:0?ns=/px4_1)",
     )
     if backend:
         group.add_argument(
@@ -181,6 +182,24 @@ def connection(
         )
     if sim_flag:
         deprecated(group, "--sim", connect, fixed=SIM_URL)
+
+
+def dds_link(parser: argparse.ArgumentParser) -> None:
+    """The options of a ``dds:`` link (added to its URL; refused on other links)."""
+    group = parser.add_argument_group("DDS link (dds: URLs)")
+    group.add_argument(
+        "--setpoints",
+        choices=("thrust-torque", "motors"),
+        default=None,
+        help="offboard path: thrust-torque (PX4's allocator mixes; default) or motors (qrbp's "
+        "mixer, ActuatorMotors; set THR_MDL_FAC to 0)",
+    )
+    group.add_argument(
+        "--px4-version", choices=("1.15", "1.16"), default=None, help="PX4 message definitions"
+    )
+    group.add_argument(
+        "--dds-interface", default=None, metavar="IFACE", help="network interface (default lo)"
+    )
 
 
 def is_sim(url: str | None) -> bool:

@@ -15,7 +15,14 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = ["flight", "bench", "groundstation"]
 # IO libraries that must not appear in pure modules (model, control, trajectory, fitting, plans).
 IO_LIBS = {"pymavlink", "mavsdk", "can", "cantools", "mcap", "viser", "serial", "socket"}
-PURE_DIRS = ["flight/model", "flight/control", "flight/trajectory", "bench/fitting", "bench/plans"]
+PURE_DIRS = [
+    "flight/model",
+    "flight/control",
+    "flight/trajectory",
+    "flight/guidance",
+    "bench/fitting",
+    "bench/plans",
+]
 
 
 def imported_top_levels(path: Path) -> set[str]:

@@ -116,7 +116,7 @@ def separating_planes(
         return out
     left = np.ones(len(points), dtype=bool)
     for a, b in planes or []:
-        left &= points @ a <= b
+        left &= points @ a <= b + EPS_M
     Cinv = np.linalg.inv(C)
     y = (points - d) @ Cinv.T
     dist2 = np.einsum("ij,ij->i", y, y)
@@ -133,9 +133,9 @@ def separating_planes(
         if slack <= EPS_M:
             raise GuidanceError(f"obstacle at {points[j].round(3)} touches the seed: no region")
         pull = min(half_voxel_m * float(np.abs(a).sum()), 0.5 * slack)
-        b = on - max(pull, EPS_M)
+        b = on - max(pull, 2 * EPS_M)
         out.append((a, b))
-        left &= points @ a <= b
+        left &= points @ a <= b + EPS_M  # excluded only with a margin against round-off
     return out
 
 

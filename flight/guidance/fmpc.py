@@ -253,6 +253,22 @@ def _collision(Gp: F, free: F, region: Region) -> tuple[F, F]:
     return G, h
 
 
+def _segment_with_retries(
+    state: F, goal: SegmentGoal, n: int, params: FmpcParams, model: tuple[F, F], tries: int = 3
+) -> tuple[F, float, int]:
+    """A segment that is infeasible in ``n`` steps (the vehicle arrives too fast for its region)
+    is given twice the time, up to ``tries`` times."""
+    for attempt in range(tries):
+        try:
+            states, ms = plan_segment(state, goal, n, params, model)
+            return states, ms, n
+        except GuidanceError:
+            if attempt == tries - 1:
+                raise
+            n *= 2
+    raise AssertionError("unreachable")
+
+
 def plan_trajectory(
     waypoints: F,
     regions: list[Region],
@@ -288,7 +304,7 @@ def plan_trajectory(
         n = max(params.min_steps, math.ceil(dist / params.speed_m_s / params.dt_s))
         if last:
             n = max(n, 2 * params.min_steps)
-        states, ms = plan_segment(state, goal, n, params, model)
+        states, ms, n = _segment_with_retries(state, goal, n, params, model)
         solve_ms.append(ms)
         heading = math.atan2(wp[1] - prev[1], wp[0] - prev[0]) if dist > 1e-9 else yaw
         target_yaw = yaw + (heading - yaw + math.pi) % (2 * math.pi) - math.pi

@@ -268,7 +268,7 @@ def sfc(m: VoxelMap, p0: F, p1: F, rho_m: float = 2.0, r_uav_m: float = 0.15) ->
     shrunk = []
     for a, off in planes:
         room = off - float(np.max(seeds @ a))
-        shrunk.append((a, off - min(r_uav_m, max(room - EPS_M, 0.0))))
+        shrunk.append((a, off - min(r_uav_m, 0.5 * room)))  # the seeds keep half their room
     A, b = _stack(shrunk, loc.box_planes())
     return Region(A, b, seeds, "sfc", len(shrunk))
 

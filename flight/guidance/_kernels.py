@@ -91,7 +91,7 @@ def octile(u, v, ny, nz, pmin):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def astar(pen, ny, nz, start, goal, offs, steps, pmin):  # type: ignore[no-untyped-def]
-    """Alg. 2.3.1; returns (cost, parent array, expansions). Ties prefer the larger g."""
+    """Alg. 2.3.1; returns (cost, parent, expansions, g, closed). Ties prefer the larger g."""
     n = pen.shape[0]
     g = np.full(n, INF, np.int64)
     parent = np.full(n, -1, np.int64)
@@ -122,7 +122,7 @@ def astar(pen, ny, nz, start, goal, offs, steps, pmin):  # type: ignore[no-untyp
                 parent[v] = u
                 tie = KEY_LOW - min(c, KEY_LOW)  # larger g first among equal f
                 h, size = heap_push(h, size, pack(c + octile(v, goal, ny, nz, pmin), tie), v)
-    return g[goal], parent, expanded
+    return g[goal], parent, expanded, g, closed
 
 
 @njit(cache=True, inline="always")
@@ -187,6 +187,36 @@ def lpa_compute(start, goal, g, rhs, pen, offs, steps, ny, nz, pmin, h, size, bu
             h, size = lpa_update(
                 u + offs[d], start, goal, g, rhs, pen, offs, steps, ny, nz, pmin, h, size
             )
+
+
+@njit(cache=True)
+def lpa_seed(g_astar, closed, goal, ny, nz, pmin, g, rhs):  # type: ignore[no-untyped-def]
+    """LPA*'s state after ComputeShortestPath from a finished A* search.
+
+    With a consistent heuristic A*'s closed voxels have their exact cost (g = rhs), its open
+    voxels their best one-step look-ahead (rhs = tentative g, g = inf) and the rest are
+    untouched (inf): exactly the state LPA* reaches. Returns OPEN as a sorted array (a heap).
+    """
+    n_open = 0
+    for u in range(g_astar.shape[0]):
+        rhs[u] = g_astar[u]
+        if closed[u]:
+            g[u] = g_astar[u]
+        else:
+            g[u] = INF
+            if g_astar[u] < INF:
+                n_open += 1
+    g[goal] = rhs[goal]
+    h = np.empty((max(n_open, 1 << 14), 2), np.int64)
+    j = 0
+    for u in range(g_astar.shape[0]):
+        if g[u] >= INF and rhs[u] < INF:
+            h[j, 0] = pack(rhs[u] + octile(u, goal, ny, nz, pmin), rhs[u])
+            h[j, 1] = u
+            j += 1
+    order = np.argsort(h[:j, 0], kind="mergesort")
+    h[:j] = h[:j][order]
+    return h, j
 
 
 @njit(cache=True)

@@ -2,9 +2,11 @@
 
 Both search ``pen`` (entry costs of :mod:`costs`) between voxel indices and return the minimum
 cost, the path (voxel indices, start first) and how much work it took. :class:`LPAStar` keeps its
-search state and repairs it after entry costs change; when a repair's work passes ``margin`` times
-the work of its last fresh search, it gives up and searches afresh (so a large change costs at
-most ``1 + margin`` fresh searches). :mod:`paths_ref` holds the readable reference.
+search state and repairs it after entry costs change. A fresh search is an A* search whose result
+seeds LPA*'s state (:func:`_kernels.lpa_seed`); when a repair's work passes ``margin`` times the
+work of a fresh search it gives up and searches afresh, so a large change costs at most about
+``1 + margin`` A* searches. Work is counted in neighbour scans: an A* expansion scans 26
+neighbours, an LPA* pop updates 27 vertices of 26 neighbours each. :mod:`paths_ref` holds the readable reference.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from flight.guidance.voxmap import GuidanceError
 
 Index = tuple[int, int, int]
 _OFFS, _STEPS = neighbour_offsets()
+LPA_POP_WORK = 27
+"""Neighbour scans of one LPA* pop (27 UpdateVertex of 26) over those of one A* expansion (26)."""
 
 
 class _Padded:
@@ -78,7 +82,7 @@ def astar(pen: NDArray[np.int32], start: Index, goal: Index, pmin: int = 0) -> P
     _check_ends(pen, start, goal)
     pp = _Padded(pen)
     s, t = pp.index(start), pp.index(goal)
-    cost, parent, expanded = K.astar(pp.flat, pp.ny, pp.nz, s, t, pp.offs, _STEPS, pmin)
+    cost, parent, expanded, _, _ = K.astar(pp.flat, pp.ny, pp.nz, s, t, pp.offs, _STEPS, pmin)
     if cost >= K.INF:
         raise _unreachable(start, goal)
     return PathResult(int(cost), pp.voxels(_parents_to_path(parent, s, t)), int(expanded))
@@ -155,10 +159,26 @@ class LPAStar:
         return int(pops), bool(done)
 
     def compute(self) -> PathResult:
-        """A fresh search (the first one, or after a fall-back)."""
+        """A fresh search (the first one, or after a fall-back): A*, then LPA*'s state from it."""
+        pp = self._pp
+        self.blocked = pp.flat < 0
+        cost, _, expanded, g_astar, closed = K.astar(
+            pp.flat, pp.ny, pp.nz, self._s, self._t, pp.offs, _STEPS, self.pmin
+        )
+        if cost >= K.INF:
+            raise _unreachable(self.start, self.goal)
+        self.g = np.empty_like(g_astar)
+        self.rhs = np.empty_like(g_astar)
+        self._heap, self._size = K.lpa_seed(
+            g_astar, closed, self._t, pp.ny, pp.nz, self.pmin, self.g, self.rhs
+        )
+        self.fresh_pops = max(int(expanded) // LPA_POP_WORK, 1)
+        return self._result(int(expanded), fell_back=False)
+
+    def compute_lpa(self) -> PathResult:
+        """A fresh search by LPA* itself (Alg. 2.3.2's first ComputeShortestPath), for tests."""
         self._reset()
         pops, _ = self._run(np.iinfo(np.int64).max)
-        self.fresh_pops = pops
         return self._result(pops, fell_back=False)
 
     def repair(self, changed: NDArray[np.int64]) -> PathResult:

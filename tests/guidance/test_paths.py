@@ -52,11 +52,12 @@ def test_compiled_planners_match_the_reference(behaviour: Behaviour, seed: int) 
     )
     a = paths.astar(pen, s, t, pm)
     lp = paths.LPAStar(pen, s, t, pm).compute()
+    lp_own = paths.LPAStar(pen, s, t, pm).compute_lpa()
     ref_lpa = paths_ref.LPAStar(
         pen, *(int(np.ravel_multi_index(v, pen.shape)) for v in (s, t)), pmin=pm
     )
-    assert a.cost == lp.cost == ref_cost == ref_lpa.compute()
-    for res in (a, lp):
+    assert a.cost == lp.cost == lp_own.cost == ref_cost == ref_lpa.compute()
+    for res in (a, lp, lp_own):
         assert tuple(res.path[0]) == s and tuple(res.path[-1]) == t
         assert path_cost(pen, res.path) == res.cost
 
@@ -78,7 +79,7 @@ def test_lpastar_cost_equals_astar_after_every_change(behaviour: Behaviour) -> N
     pen = entry_costs(obstacle_distance_vox(occ), behaviour)
     pm = min_entry_cost(behaviour)
     s, t = (1, 1, 1), (57, 57, 2)
-    lpa = paths.LPAStar(pen, s, t, pm, margin=1.0)
+    lpa = paths.LPAStar(pen, s, t, pm, margin=1000.0)  # repairs, never the fall-back
     res = lpa.compute()
     assert res.cost == paths.astar(pen, s, t, pm).cost
     rng = np.random.default_rng(0)
@@ -104,7 +105,7 @@ def test_lpastar_cost_equals_astar_after_every_change(behaviour: Behaviour) -> N
         assert res.cost == fresh.cost, f"change {step}: LPA* {res.cost} != A* {fresh.cost}"
         assert path_cost(pen, res.path) == res.cost
         repaired += not res.fell_back
-    assert repaired > 0  # the repairs were exercised, not only the fall-back
+    assert repaired == 14  # every change was repaired, none fell back to a fresh search
 
 
 def test_unreachable_goal_and_goal_in_obstacle_are_errors() -> None:
@@ -117,3 +118,23 @@ def test_unreachable_goal_and_goal_in_obstacle_are_errors() -> None:
         paths.astar(pen, (2, 2, 2), (10, 5, 2))
     with pytest.raises(GuidanceError, match="outside the map"):
         paths.LPAStar(pen, (2, 2, 2), (30, 5, 2))
+
+
+def test_fall_back_gives_the_astar_cost_too() -> None:
+    """With no repair budget every change falls back to a fresh search: still A*'s cost."""
+    occ = random_boxes(5, 0.1).occupied[:60, :60, :12].copy()
+    pen = entry_costs(obstacle_distance_vox(occ), RECKLESS)
+    s, t = (1, 1, 1), (57, 57, 2)
+    lpa = paths.LPAStar(pen, s, t, 0, margin=0.0)
+    res = lpa.compute()
+    fell_back = 0
+    for j in (1, 2, 3):
+        changed = np.zeros_like(occ)
+        p = res.path[len(res.path) * j // 5]
+        box = tuple(slice(max(int(c) - 1, 0), int(c) + 2) for c in p)
+        changed[box] = ~occ[box]
+        occ[box] = True
+        res = lpa.repair(update_entry_costs(pen, occ, changed, RECKLESS))
+        fell_back += res.fell_back
+        assert res.cost == paths.astar(pen, s, t).cost
+    assert fell_back >= 2  # a one-pop budget rarely suffices

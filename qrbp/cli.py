@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fly": ("qrbp.commands.fly", "fly the controllers over MAVLink (the runner)"),
     "bench": ("qrbp.commands.bench", "thrust/torque stand procedures, fits and attitude fixtures"),
     "log": ("qrbp.commands.log", "review MCAP, PX4 ULog and laboratory logs"),
+    "plan": ("qrbp.commands.plan", "guidance: maps, octree goals, A*/LPA*, regions, fMPC, explore"),
 }
 
 

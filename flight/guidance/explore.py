@@ -140,9 +140,10 @@ def explore(
     relevant = explorable(truth)
     truth_dist = costs.obstacle_distance_vox(truth.occupied)
     pen0 = costs.entry_costs(truth_dist, setting.path)
-    start = nearest_traversable(
-        pen0, tuple(truth.index_of(start_m if start_m is not None else np.ones(3)))
-    )
+    sv = truth.index_of(start_m if start_m is not None else np.ones(3))
+    sv_t: Index = (int(sv[0]), int(sv[1]), int(sv[2]))
+    truth.check_voxel(sv_t, "start")
+    start = nearest_traversable(pen0, sv_t)  # out of an obstacle's clearance, if it was in one
     pos = belief.centers(np.asarray([start]))[0]
     for yaw in np.arange(8) * np.pi / 4:  # look around before the first plan
         observe(belief, truth, pos, float(yaw), cam)

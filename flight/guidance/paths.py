@@ -127,7 +127,7 @@ class LPAStar:
     updates in place and then reports with :meth:`repair`."""
 
     def __init__(
-        self, pen: NDArray[np.int32], start: Index, goal: Index, pmin: int = 0, margin: float = 1.0
+        self, pen: NDArray[np.int32], start: Index, goal: Index, pmin: int = 0, margin: float = 3.0
     ) -> None:
         _check_ends(pen, start, goal)
         self.pen = pen

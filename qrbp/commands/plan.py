@@ -1,0 +1,238 @@
+"""``qrbp plan``: the tactical guidance system of thesis Chapter 2 on generated maps.
+
+Sub-commands: ``bench-octree`` (Alg. 2.2.1 timings, Fig. 2.1-2.4), ``bench-paths`` (A* against
+LPA* while obstacles are dropped on the path, Fig. 2.5-2.8), ``bench-regions`` (MDCA, Bubble-bath,
+SFC, IRIS on two-story house paths, Table 2.2) and ``explore`` (the whole loop until 97 % of the
+map is explored, Fig. 2.19-2.20; ``--out`` writes the flown trajectory as laboratory JSON).
+"""
+
+from __future__ import annotations
+
+import os
+
+# The planners solve many small dense problems; several BLAS threads per process only fight each
+# other (and other processes) for the cores. Must be set before numpy is first imported.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+from flight.errors import ConfigError  # noqa: E402
+
+MAPS = ("random30", "random10", "office", "house")
+
+EPILOG = """examples:
+  qrbp plan bench-paths --json                      A* vs LPA* on the 100 x 100 x 30 random map
+  qrbp plan bench-paths --behaviour tactical --map office
+  qrbp plan bench-octree --json                     Alg. 2.2.1 over the mu1..mu4 grid
+  qrbp plan bench-regions --json                    MDCA, Bubble-bath, SFC, IRIS per path point
+  qrbp plan explore --map office --behaviour tactical --seed 1 --json --out traj.json
+
+Maps: random30 (20 x 20 x 6 m, 30 % 1 m^3 boxes), random10, office (one floor), house (two
+stories with stairs), or a .npy file holding a 3-D boolean occupancy array (0.2 m voxels).
+"""
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    """Add the ``bench-octree``/``bench-paths``/``bench-regions``/``explore`` sub-commands."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EPILOG
+    sub = parser.add_subparsers(dest="plan_command", metavar="SUBCOMMAND", required=True)
+
+    def common(p: argparse.ArgumentParser, default_map: str | None) -> None:
+        if default_map is not None:
+            p.add_argument(
+                "--map", default=default_map, help=f"map name or .npy file (default {default_map})"
+            )
+        p.add_argument("--seed", type=int, default=0, help="map seed (default 0)")
+        p.add_argument("--json", action="store_true", help="print exactly one JSON object")
+
+    p = sub.add_parser("bench-octree", help="time Alg. 2.2.1 over the mu1..mu4 grid", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    common(p, None)
+    p.add_argument("--maps", type=int, default=3, help="random maps of 10..30 %% fill (default 3)")
+    p.add_argument("--repeats", type=int, default=3)
+    p.set_defaults(func=run_octree)
+
+    p = sub.add_parser("bench-paths", help="time A* and LPA* as obstacles fall on the path", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    common(p, "random30")
+    p.add_argument("--behaviour", choices=("reckless", "tactical"), default="reckless")
+    p.add_argument("--repeats", type=int, default=3, help="maps (seeds) to run (default 3)")
+    p.add_argument(
+        "--obstacles", type=int, default=12, help="obstacles added one by one (default 12)"
+    )
+    p.add_argument(
+        "--start", type=_voxel, default=None, metavar="I,J,K", help="start voxel (default a corner)"
+    )
+    p.add_argument(
+        "--goal",
+        type=_voxel,
+        default=None,
+        metavar="I,J,K",
+        help="goal voxel (default the far corner)",
+    )
+    p.set_defaults(func=run_paths)
+
+    p = sub.add_parser("bench-regions", help="time MDCA, Bubble-bath, SFC, IRIS per path point", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    common(p, None)
+    p.add_argument("--paths", type=int, default=2, help="house paths (1-4, default 2)")
+    p.add_argument("--stride", type=int, default=2, help="every N-th path point (default 2)")
+    p.set_defaults(func=run_regions)
+
+    p = sub.add_parser("explore", help="explore a map until 97 %% is seen", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    common(p, "office")
+    p.add_argument("--behaviour", choices=("reckless", "tactical"), default="reckless")
+    p.add_argument(
+        "--target", type=float, default=0.97, help="explored fraction to reach (default 0.97)"
+    )
+    p.add_argument(
+        "--max-goals", type=int, default=300, help="give up after this many goals (default 300)"
+    )
+    p.add_argument(
+        "--start",
+        type=_point,
+        default=None,
+        metavar="X,Y,Z",
+        help="start position in metres (default 1,1,1)",
+    )
+    p.add_argument(
+        "--out", type=Path, default=None, help="write the flown trajectory (laboratory .json)"
+    )
+    p.set_defaults(func=run_explore)
+
+
+def _numbers(text: str, n: int, what: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != n:
+        raise argparse.ArgumentTypeError(f"{what} {text!r}: expected {n} comma-separated numbers")
+    return values
+
+
+def _voxel(text: str) -> tuple[int, int, int]:
+    v = _numbers(text, 3, "voxel")
+    if any(x != int(x) for x in v):
+        raise argparse.ArgumentTypeError(f"voxel {text!r}: expected integer indices")
+    return (int(v[0]), int(v[1]), int(v[2]))
+
+
+def _point(text: str) -> list[float]:
+    return _numbers(text, 3, "position")
+
+
+def load_map(name: str, seed: int) -> Any:
+    """A generated map by name, or a .npy occupancy array; one-line errors otherwise."""
+    from flight.guidance.maps import make_map
+    from flight.guidance.voxmap import VoxelMap
+
+    if not name.endswith(".npy"):
+        return make_map(name, seed)
+    import numpy as np
+
+    try:
+        occ = np.load(name, allow_pickle=False)
+    except (OSError, ValueError) as err:
+        raise ConfigError(f"{name}: cannot read the map ({err})") from err
+    if occ.ndim != 3 or occ.dtype != bool or min(occ.shape) < 2:
+        raise ConfigError(
+            f"{name}: map is {occ.dtype} of shape {occ.shape}; expected a 3-D boolean array"
+        )
+    return VoxelMap.from_occupied(occ, name=Path(name).name)
+
+
+def _emit(doc: dict[str, Any], as_json: bool, lines: list[str]) -> None:
+    if as_json:
+        print(json.dumps(doc))
+    else:
+        print("\n".join(lines))
+
+
+def run_octree(args: argparse.Namespace) -> int:
+    from flight.guidance import bench
+
+    doc = bench.bench_octree(seed=args.seed, maps=args.maps, repeats=args.repeats)
+    o, c = doc["octree_ms"], doc["octree_cpu_ms"]
+    _emit(doc, args.json, [
+        f"octree partition on {doc['map']['voxels']} voxels: median {o['median']} ms, p95 {o['p95']} ms "
+        f"(thread CPU {c['median']} / {c['p95']} ms); thesis 65-230 ms, target <= 25 ms",
+        f"slowest parameters mu1..mu4 = {doc['worst_params']['mu']}: median {doc['worst_params']['median_ms']} ms",
+    ])  # fmt: skip
+    return 0
+
+
+def run_paths(args: argparse.Namespace) -> int:
+    from flight.guidance import bench
+
+    if args.map.endswith(".npy"):
+        raise ConfigError(f"{args.map}: bench-paths runs on the generated maps {', '.join(MAPS)}")
+    doc = bench.bench_paths(
+        args.map, args.behaviour, args.seed, args.repeats, args.obstacles, args.start, args.goal
+    )
+    a, lp = doc["astar_ms"], doc["lpastar_ms"]
+    thesis = {"reckless": (62.1, 11.4), "tactical": (80.9, 15.4)}[args.behaviour]
+    _emit(doc, args.json, [
+        f"{args.behaviour} on {doc['map']['name']} {doc['map']['voxels']}: {doc['changes']} map changes",
+        f"  A* from scratch: median {a['median']} ms, p95 {a['p95']} ms (thesis {thesis[0]} ms, target <= 10 ms)",
+        f"  LPA* repair:     median {lp['median']} ms, p95 {lp['p95']} ms (thesis {thesis[1]} ms, target <= 15 ms)",
+        f"  cost mismatches {doc['cost_mismatches']}, fall-backs {doc['fallbacks']}",
+    ])  # fmt: skip
+    return 0
+
+
+def run_regions(args: argparse.Namespace) -> int:
+    from flight.guidance import bench
+
+    if not 1 <= args.paths <= 4 or args.stride < 1:
+        raise ConfigError(
+            f"--paths {args.paths} / --stride {args.stride}: expected 1-4 paths and a stride >= 1"
+        )
+    doc = bench.bench_regions(seed=args.seed, n_paths=args.paths, stride=args.stride)
+    slopes = {"mdca": 3.374, "bubble": 8.669, "sfc": 19.684, "iris": 12.537}
+    lines = [f"house map, paths of {doc['paths']} points"]
+    for meth, slope in slopes.items():
+        r = doc[meth]
+        lines.append(
+            f"  {meth:7s} median {r['ms_per_point']['median']} ms/point (thesis slope {slope}), "
+            f"volume median {r['volume_m3']['median']} m^3, unbounded by obstacles {r['unbounded_by_obstacles']}"
+        )
+    _emit(doc, args.json, lines)
+    return 0
+
+
+def run_explore(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from flight.guidance.explore import explore
+    from flight.guidance.export import lab_json
+
+    truth = load_map(args.map, args.seed)
+    if not 0 < args.target <= 1 or args.max_goals < 1:
+        raise ConfigError(
+            f"--target {args.target} / --max-goals {args.max_goals}: expected (0, 1] and >= 1"
+        )
+    start = np.asarray(args.start, float) if args.start is not None else None
+    res = explore(
+        truth, args.behaviour, start_m=start, target=args.target, max_goals=args.max_goals
+    )
+    doc = res.summary()
+    doc["map"] = truth.name
+    doc["behaviour"] = args.behaviour
+    if args.out is not None and res.knots is not None and len(res.knots.t_s) > 1:
+        tmp = args.out.with_name(args.out.name + ".tmp")
+        tmp.write_text(json.dumps(lab_json(res.knots)))
+        os.replace(tmp, args.out)
+        doc["out"] = str(args.out)
+    _emit(doc, args.json, [f"{k}: {v}" for k, v in doc.items()])
+    return 0 if doc["status"] == "complete" else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit("run as: qrbp plan ...")

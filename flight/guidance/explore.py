@@ -6,8 +6,9 @@ along its heading twice a second; the belief map it plans on starts unknown. Bef
 vehicle, at rest, turns its camera along the path's first metre and re-plans if that showed new
 obstacles; the plan is cut after ``horizon_vox`` path voxels (the camera's range) and ends at
 rest, so every plan starts from rest and the flown trajectory is continuous (position to jerk).
-Only the part of the path the camera has already seen is flown (unexplored voxels count as free
-for planning, as the thesis assumes, but not for flying).
+Only the part of the path the camera has already seen is flown, inside regions that keep clear of
+unexplored voxels too (unexplored voxels count as free for path planning, as the thesis assumes,
+but not for flying).
 A trajectory that meets an obstacle nobody had seen is counted in ``collisions``.
 
 *Explorable* voxels (the denominator of the explored fraction) are the true free voxels and the
@@ -111,7 +112,9 @@ class _Flight:
             self.states.append(np.stack([k.pos[i], k.vel[i], k.acc[i], k.jerk[i]], axis=1))
             self.yaw.append(float(k.yaw[i]))
 
-    def knots(self) -> Knots:
+    def knots(self, start: F) -> Knots:
+        if not self.states:  # nothing flown: the start, at rest
+            self.add(Knots(np.zeros(1), start[None], *(np.zeros((1, 3)),) * 3, np.zeros(1)), 0, 0.0)
         X = np.asarray(self.states)
         return Knots(
             np.asarray(self.t), X[:, :, 0], X[:, :, 1], X[:, :, 2], X[:, :, 3], np.asarray(self.yaw)
@@ -185,7 +188,12 @@ def explore(
         goal, path = found
         res.goals.append(goal)
         # fly only what the camera has seen: the path up to its first unexplored voxel
-        seen = belief.explored[path[:, 0], path[:, 1], path[:, 2]]
+        # ... and keeps the vehicle's clearance from unexplored voxels as from obstacles
+        unsafe = belief.occupied | ~belief.explored
+        _clear_around(unsafe, belief.occupied, here, int(setting.path.clearance_vox) + 1)
+        clear = costs.obstacle_distance_vox(unsafe)[path[:, 0], path[:, 1], path[:, 2]]
+        seen = clear >= setting.path.clearance_vox
+        seen[0] = True  # where the vehicle is
         n_seen = int(np.argmin(seen)) if not seen.all() else len(path)
         reaches = n_seen == len(path) and len(path) <= horizon_vox + 1
         path = path[: min(n_seen, horizon_vox + 1)]
@@ -199,7 +207,8 @@ def explore(
         if current is None:
             rejected.add(goal)
         try:
-            plan = plan_along(belief, path[: horizon_vox + 1], dist, params, x0=state, yaw0=yaw0)
+            seen_free = VoxelMap.from_occupied(unsafe, "seen free")
+            plan = plan_along(belief, path, dist, params, x0=state, yaw0=yaw0, region_map=seen_free)
         except GuidanceError:
             rejected.add(goal)  # no feasible trajectory from this state: try another goal
             current = None
@@ -213,7 +222,7 @@ def explore(
         yaw0 = float(k.yaw[upto])
         if on_goal is not None:
             on_goal(res, belief)
-    flown = flight.knots()
+    flown = flight.knots(pos)
     res.knots = flown
     res.flight_time_s = t_now
     res.distance_m = float(np.sum(np.linalg.norm(np.diff(flown.pos, axis=0), axis=1)))
@@ -226,6 +235,14 @@ def explore(
     if res.status != "complete" and res.explored_fraction >= target:
         res.status = "complete"
     return res
+
+
+def _clear_around(
+    unsafe: NDArray[np.bool_], occupied: NDArray[np.bool_], here: Index, r: int
+) -> None:
+    """The space the vehicle stands in is known free, seen or not (below the camera's view)."""
+    box = tuple(slice(max(h - r, 0), h + r + 1) for h in here)
+    unsafe[box] = occupied[box]
 
 
 def _free_around(
@@ -261,9 +278,10 @@ def _next_path(
     bins = octree.partition(belief, oparams)
     ranked = octree.rank_bins(bins, pos, belief.voxel_m, setting.goals)
     traversable = pen >= 0
+    avoid = np.asarray(sorted(rejected), np.int64).reshape(-1, 3)
     n_tried = 0
     for b in ranked:
-        goal = octree.goal_in_bin(bins, int(b), traversable)
+        goal = octree.goal_in_bin(bins, int(b), traversable, avoid)
         if goal is None or goal in rejected or goal == here:
             continue
         n_tried += 1

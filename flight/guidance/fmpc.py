@@ -192,7 +192,7 @@ def plan_segment(
         E, e = _boundary(Gp, Ga, Gam, free, goal)
         G, h = _collision(Gp, free, goal.region)
         res = solve_qp(H, c, E, e, G, h)
-        if not res.converged and res.max_violation > 1e-4:
+        if res.max_violation > 1e-4:  # an iterate that breaks a constraint is no plan
             raise GuidanceError(
                 f"fMPC: no feasible trajectory to {goal.end.round(2)} in {n} steps "
                 f"(violation {res.max_violation:.3g})"

@@ -183,11 +183,24 @@ def rank_bins(
     return idx[np.argsort(score[idx], kind="stable")]
 
 
-def goal_in_bin(bins: Bins, b: int, traversable: NDArray[np.bool_]) -> tuple[int, int, int] | None:
-    """The traversable voxel of bin ``b`` nearest its barycenter, or None if it has none."""
+def goal_in_bin(
+    bins: Bins,
+    b: int,
+    traversable: NDArray[np.bool_],
+    avoid: NDArray[np.int64] | None = None,
+    avoid_vox: int = 3,
+) -> tuple[int, int, int] | None:
+    """The traversable voxel of bin ``b`` nearest its barycenter, or None if it has none.
+
+    Voxels within ``avoid_vox`` (Chebyshev) of an ``avoid`` voxel (goals already reached or
+    found unreachable) are passed over, so a bin that still has unseen voxels offers another goal.
+    """
     lo, hi = bins.lo[b], bins.hi[b]
     sub = traversable[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
     cand = np.argwhere(sub)
+    if avoid is not None and len(avoid) and len(cand):
+        near = np.abs((cand + lo)[:, None, :] - avoid[None, :, :]).max(axis=2) <= avoid_vox
+        cand = cand[~near.any(axis=1)]
     if not len(cand):
         return None
     centre = (hi - lo - 1) / 2.0

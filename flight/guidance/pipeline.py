@@ -37,13 +37,18 @@ def plan_along(
     x0: F | None = None,
     yaw0: float = 0.0,
     spacing: int = 5,
+    region_map: VoxelMap | None = None,
 ) -> Plan:
     """SFC regions on each waypoint pair (they contain the segment), the obstacle point nearest
-    each waypoint (eq. 2.7's coasting point), and the fMPC trajectory through the waypoints."""
+    each waypoint (eq. 2.7's coasting point), and the fMPC trajectory through the waypoints.
+
+    ``region_map`` (default ``m``) is the map the regions must keep clear of, e.g. one where
+    unexplored voxels count as occupied."""
     wps = waypoints_of(path_vox, m, spacing)
     if x0 is not None:
         wps[0] = x0[:, 0]
-    regs = [R.sfc(m, wps[k], wps[k + 1]) for k in range(len(wps) - 1)]
+    rm = m if region_map is None else region_map
+    regs = [R.sfc(rm, wps[k], wps[k + 1]) for k in range(len(wps) - 1)]
     shelters: list[F | None] = []
     for k in range(len(wps) - 1):
         loc = R.local_obstacles(m, wps[k], 2.0)

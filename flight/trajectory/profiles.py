@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from flight.errors import ConfigError
+from flight.trajectory.fixture_profiles import FIXTURE_PROFILES
 from flight.trajectory.piecewise import PiecewiseLinearTrajectory, from_segments
 from flight.types import Trajectory
 
@@ -76,6 +77,7 @@ _REGISTRY: dict[str, ProfileSpec] = {
     "forward": ProfileSpec(
         forward_profile, "ascend to 1 m, hold 5 s, step x to 6 m, hold 12 s, descend (Fig. 5.3)"
     ),
+    **{name: ProfileSpec(builder, text) for name, (builder, text) in FIXTURE_PROFILES.items()},
 }
 
 
@@ -84,32 +86,16 @@ def register_profile(name: str, builder: Callable[..., Trajectory], help_text: s
     _REGISTRY[name] = ProfileSpec(builder, help_text)
 
 
-def _load_extensions() -> None:
-    # Profiles defined elsewhere register themselves on import; missing modules are fine while
-    # they are being written.
-    import importlib
-
-    for module in ("flight.trajectory.fixture_profiles",):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as err:
-            if err.name != module:
-                raise
-
-
 def profile_names() -> list[str]:
-    _load_extensions()
     return sorted(_REGISTRY)
 
 
 def profile_help() -> dict[str, str]:
-    _load_extensions()
     return {name: spec.help for name, spec in sorted(_REGISTRY.items())}
 
 
 def get_profile(name: str, **params: Any) -> Trajectory:
     """Build the profile ``name`` with keyword ``params`` overriding its defaults."""
-    _load_extensions()
     spec = _REGISTRY.get(name)
     if spec is None:
         raise ConfigError(

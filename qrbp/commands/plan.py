@@ -21,6 +21,7 @@ from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 from flight.errors import ConfigError  # noqa: E402
+from qrbp.commands import options  # noqa: E402
 
 MAPS = ("random30", "random10", "office", "house")
 
@@ -38,68 +39,70 @@ stories with stairs), or a .npy file holding a 3-D boolean occupancy array (0.2 
 
 def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``bench-octree``/``bench-paths``/``bench-regions``/``explore`` sub-commands."""
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
-    sub = parser.add_subparsers(dest="plan_command", metavar="SUBCOMMAND", required=True)
+    sub = parser.add_subparsers(
+        dest="plan_command", metavar="SUBCOMMAND", required=True, help="what to run"
+    )
 
     def common(p: argparse.ArgumentParser, default_map: str | None) -> None:
         if default_map is not None:
-            p.add_argument(
-                "--map", default=default_map, help=f"map name or .npy file (default {default_map})"
-            )
-        p.add_argument("--seed", type=int, default=0, help="map seed (default 0)")
+            p.add_argument("--map", default=default_map, help="map name or .npy file")
+        p.add_argument("--seed", type=int, default=0, help="map seed")
         p.add_argument("--json", action="store_true", help="print exactly one JSON object")
 
     p = sub.add_parser("bench-octree", help="time Alg. 2.2.1 over the mu1..mu4 grid", epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+                       formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, None)
-    p.add_argument("--maps", type=int, default=3, help="random maps of 10..30 %% fill (default 3)")
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--maps", type=int, default=3, help="random maps of 10..30 %% fill")
+    p.add_argument("--repeats", type=int, default=3, help="timed runs per parameter set")
     p.set_defaults(func=run_octree)
 
     p = sub.add_parser("bench-paths", help="time A* and LPA* as obstacles fall on the path", epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+                       formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, "random30")
-    p.add_argument("--behaviour", choices=("reckless", "tactical"), default="reckless")
-    p.add_argument("--repeats", type=int, default=3, help="maps (seeds) to run (default 3)")
     p.add_argument(
-        "--obstacles", type=int, default=12, help="obstacles added one by one (default 12)"
+        "--behaviour",
+        choices=("reckless", "tactical"),
+        default="reckless",
+        help="path cost, coasting and goal selection of Sec. 2.6",
     )
-    p.add_argument(
-        "--start", type=_voxel, default=None, metavar="I,J,K", help="start voxel (default a corner)"
-    )
+    p.add_argument("--repeats", type=int, default=3, help="maps (seeds) to run")
+    p.add_argument("--obstacles", type=int, default=12, help="obstacles added one by one")
+    p.add_argument("--start", type=_voxel, default=None, metavar="I,J,K", help="start voxel")
     p.add_argument(
         "--goal",
         type=_voxel,
         default=None,
         metavar="I,J,K",
-        help="goal voxel (default the far corner)",
+        help="goal voxel",
     )
     p.set_defaults(func=run_paths)
 
     p = sub.add_parser("bench-regions", help="time MDCA, Bubble-bath, SFC, IRIS per path point", epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+                       formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, None)
-    p.add_argument("--paths", type=int, default=2, help="house paths (1-4, default 2)")
-    p.add_argument("--stride", type=int, default=2, help="every N-th path point (default 2)")
+    p.add_argument("--paths", type=int, default=2, help="house paths (1-4)")
+    p.add_argument("--stride", type=int, default=2, help="every N-th path point")
     p.set_defaults(func=run_regions)
 
     p = sub.add_parser("explore", help="explore a map until 97 %% is seen", epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+                       formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, "office")
-    p.add_argument("--behaviour", choices=("reckless", "tactical"), default="reckless")
     p.add_argument(
-        "--target", type=float, default=0.97, help="explored fraction to reach (default 0.97)"
+        "--behaviour",
+        choices=("reckless", "tactical"),
+        default="reckless",
+        help="path cost, coasting and goal selection of Sec. 2.6",
     )
-    p.add_argument(
-        "--max-goals", type=int, default=300, help="give up after this many goals (default 300)"
-    )
+    p.add_argument("--target", type=float, default=0.97, help="explored fraction to reach")
+    p.add_argument("--max-goals", type=int, default=300, help="give up after this many goals")
     p.add_argument(
         "--start",
         type=_point,
         default=None,
         metavar="X,Y,Z",
-        help="start position in metres (default 1,1,1)",
+        help="start position in metres (the default is 1,1,1)",
     )
     p.add_argument(
         "--out", type=Path, default=None, help="write the flown trajectory (laboratory .json)"

@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("qrbp.commands.bench", "thrust/torque stand procedures, fits and attitude fixtures"),
     "log": ("qrbp.commands.log", "review MCAP, PX4 ULog and laboratory logs"),
     "link": ("qrbp.commands.link", "check a vehicle link (DDS: which PX4 bridge topics are seen)"),
+    "plan": ("qrbp.commands.plan", "guidance: maps, octree goals, A*/LPA*, regions, fMPC, explore"),
 }
 
 

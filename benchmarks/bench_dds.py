@@ -143,9 +143,9 @@ def publish_cost(n: int) -> dict[str, Any]:
 
 
 def runner_lateness(seconds: float) -> dict[str, Any]:
+    from flight.control.resolver import resolve_controller
     from flight.runner import ControllerRunner, StartConfig, WatchdogConfig
     from flight.trajectory.profiles import hover_profile
-    from qrbp.commands.fly import build_controller
 
     out: dict[str, Any] = {}
     for i, path in enumerate(("thrust-torque", "motors")):
@@ -164,7 +164,7 @@ def runner_lateness(seconds: float) -> dict[str, Any]:
             hold = max(seconds - 4.0, 1.0)
             runner = ControllerRunner(
                 vehicle,
-                build_controller("baseline", "hover", 100.0),
+                resolve_controller("baseline", 100.0, gain_set="hover"),
                 hover_profile(altitude_m=0.5, climb_rate_m_s=0.5, hold_s=hold),
                 rate_hz=100.0,
                 start=StartConfig(preroll_s=0.3),

@@ -14,6 +14,7 @@ import time
 import pytest
 
 from flight.connect import open_vehicle
+from flight.control.resolver import resolve_controller
 from flight.link.vehicle import FlightMode
 from flight.runner import (
     ControllerRunner,
@@ -25,7 +26,6 @@ from flight.runner import (
 )
 from flight.trajectory.profiles import hover_profile
 from qrbp.cli import main as qrbp_main
-from qrbp.commands.fly import build_controller
 
 from .conftest import DdsSim
 
@@ -96,7 +96,7 @@ def test_telemetry_stopping_makes_the_runner_hold_then_stop_and_disarm(domain: i
         vehicle.connect(timeout_s=10.0)
         runner = ControllerRunner(
             vehicle,
-            build_controller(CONTROLLER, "hover", 100.0),
+            resolve_controller(CONTROLLER, 100.0, gain_set="hover"),
             hover_profile(altitude_m=0.5, climb_rate_m_s=0.5, hold_s=6.0),
             landing=LandingConfig(ramp_s=0.5),
             start=StartConfig(preroll_s=0.3),

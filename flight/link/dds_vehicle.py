@@ -46,7 +46,7 @@ from flight.link.dds.types import zero_sample
 from flight.link.dds.url import DdsOptions, dds_options
 from flight.link.errors import CommandDenied
 from flight.link.geo import estimate_from_wire, quat_to_rotation
-from flight.link.telemetry_common import Subscribers
+from flight.link.telemetry_common import Subscribers, wait_for_state
 from flight.link.urls import LinkUrl, parse_url
 from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry, Vehicle
 from flight.types import ActuatorInputs
@@ -302,11 +302,7 @@ class DdsVehicle:
                 self._ack_event.wait(left)
 
     def _wait_state(self, check: Callable[[], bool], timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not check():
-            if time.monotonic() > deadline:
-                raise LinkTimeout(f"{self.url}: {what} not reported within {timeout_s:g} s")
-            time.sleep(0.005)
+        wait_for_state(str(self.url), check, timeout_s, what)
 
     # ----- Vehicle protocol --------------------------------------------------------------------
 

@@ -27,7 +27,7 @@ from flight.link.errors import CommandDenied
 from flight.link.geo import PX4_SITL_HOME, GeoOrigin, estimate_from_wire, quat_to_rotation
 from flight.link.link import Link, open_link
 from flight.link.mission_items import WireItem, from_wire, to_wire
-from flight.link.telemetry_common import Subscribers, sensors_ok_from_sys_status
+from flight.link.telemetry_common import Subscribers, sensors_ok_from_sys_status, wait_for_state
 from flight.link.urls import LinkUrl
 from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry, Vehicle
 from flight.types import ActuatorInputs
@@ -336,11 +336,7 @@ class PymavlinkVehicle:
             )
 
     def _wait_state(self, check: Callable[[], bool], timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not check():
-            if time.monotonic() > deadline:
-                raise LinkTimeout(f"{self.url}: {what} not reported within {timeout_s:g} s")
-            time.sleep(0.005)
+        wait_for_state(str(self.url), check, timeout_s, what)
 
     # ----- Vehicle protocol --------------------------------------------------------------------
 

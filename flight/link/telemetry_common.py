@@ -1,11 +1,14 @@
-"""Pieces both Vehicle backends share: subscriber lists and SYS_STATUS interpretation."""
+"""Pieces the Vehicle backends share: subscriber lists, waiting for a reported state, SYS_STATUS
+interpretation."""
 
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
+from flight.errors import LinkTimeout
 from flight.link.px4 import SYS_STATUS_PREARM_CHECK
 from flight.link.vehicle import Telemetry
 
@@ -39,6 +42,15 @@ class Subscribers:
             except Exception as err:  # noqa: BLE001 - subscriber bugs must not stop telemetry
                 self.errors += 1
                 self.last_error = err
+
+
+def wait_for_state(url: str, check: Callable[[], bool], timeout_s: float, what: str) -> None:
+    """Poll ``check`` until it holds; :class:`LinkTimeout` naming ``what`` after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not check():
+        if time.monotonic() > deadline:
+            raise LinkTimeout(f"{url}: {what} not reported within {timeout_s:g} s")
+        time.sleep(0.005)
 
 
 def sensors_ok_from_sys_status(sys_status: Any) -> bool:

@@ -51,6 +51,14 @@ def register(parser: argparse.ArgumentParser) -> None:
         p.add_argument("--seed", type=int, default=0, help="map seed")
         p.add_argument("--json", action="store_true", help="print exactly one JSON object")
 
+    def behaviour(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--behaviour",
+            choices=("reckless", "tactical"),
+            default="reckless",
+            help="path cost, coasting and goal selection of Sec. 2.6",
+        )
+
     p = sub.add_parser("bench-octree", help="time Alg. 2.2.1 over the mu1..mu4 grid", epilog=EPILOG,
                        formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, None)
@@ -61,12 +69,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("bench-paths", help="time A* and LPA* as obstacles fall on the path", epilog=EPILOG,
                        formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, "random30")
-    p.add_argument(
-        "--behaviour",
-        choices=("reckless", "tactical"),
-        default="reckless",
-        help="path cost, coasting and goal selection of Sec. 2.6",
-    )
+    behaviour(p)
     p.add_argument("--repeats", type=int, default=3, help="maps (seeds) to run")
     p.add_argument("--obstacles", type=int, default=12, help="obstacles added one by one")
     p.add_argument("--start", type=_voxel, default=None, metavar="I,J,K", help="start voxel")
@@ -89,12 +92,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("explore", help="explore a map until 97 %% is seen", epilog=EPILOG,
                        formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, "office")
-    p.add_argument(
-        "--behaviour",
-        choices=("reckless", "tactical"),
-        default="reckless",
-        help="path cost, coasting and goal selection of Sec. 2.6",
-    )
+    behaviour(p)
     p.add_argument("--target", type=float, default=0.97, help="explored fraction to reach")
     p.add_argument("--max-goals", type=int, default=300, help="give up after this many goals")
     p.add_argument(

@@ -164,7 +164,9 @@ def test_offboard_needs_a_fresh_mode_stream_and_leaves_after_com_of_loss_t(
         assert dds_sim.server.mode is FlightMode.OFFBOARD  # a live stream keeps it
         loss_t = dds_sim.server.params.get_float("COM_OF_LOSS_T")
         t_left = wait_for(lambda: vehicle.health().mode is not FlightMode.OFFBOARD, 5.0, "left")
-        assert loss_t - 0.05 <= t_left <= loss_t + 1.0  # late only by the loaded sim loop
+        # not before COM_OF_LOSS_T; after it by at most the sim loop and the status stream's delay,
+        # which on a loaded 2-core machine reached 1.0 s
+        assert loss_t - 0.05 <= t_left <= loss_t + 2.0
         assert vehicle.health().mode is FlightMode.LAND  # COM_OBL_RC_ACT 4
         vehicle.disarm(force=True)
     finally:

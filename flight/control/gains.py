@@ -414,17 +414,34 @@ def gain_set_names() -> list[str]:
     return sorted(p.stem for p in GAINS_DIR.glob("*.toml"))
 
 
-def load_gain_set(name_or_path: str | Path = "hover") -> GainSet:
-    """Load a gain set by name (``hover``, ``forward``, ``pendulum``) or by TOML path."""
+def gain_set_path(name_or_path: str | Path) -> Path:
+    """The TOML file of a gain set: a path ending in ``.toml``, else ``gains/<name>.toml``."""
     text_path = Path(name_or_path)
-    path = text_path if text_path.suffix == ".toml" else GAINS_DIR / f"{name_or_path}.toml"
+    return text_path if text_path.suffix == ".toml" else GAINS_DIR / f"{name_or_path}.toml"
+
+
+def read_gain_set(name_or_path: str | Path = "hover") -> tuple[GainSet, bytes]:
+    """The gain set by name or TOML path, and the exact bytes it was parsed from."""
+    path = gain_set_path(name_or_path)
     if not path.is_file():
         raise ConfigError(
             f"gain set {str(name_or_path)!r} not found; expected a .toml file or one of "
             f"{', '.join(gain_set_names())}"
         )
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = path.read_bytes()
+        text = data.decode("utf-8")
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read the gain set: {err.strerror}") from err
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a UTF-8 text file (byte {err.start})") from err
+    try:
+        parsed = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML: {err}") from err
-    return parse_gain_set(data, str(path))
+    return parse_gain_set(parsed, str(path)), data
+
+
+def load_gain_set(name_or_path: str | Path = "hover") -> GainSet:
+    """Load a gain set by name (``hover``, ``forward``, ``pendulum``) or by TOML path."""
+    return read_gain_set(name_or_path)[0]

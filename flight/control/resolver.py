@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from flight.control.gains import GainSet
 from flight.control.thrust_maps import Calibration
 from flight.types import FlightController
 
@@ -19,6 +20,25 @@ SIM_CONTROLLER = "cascaded"
 DEFAULT_CONTROLLER = "mrac"
 """Controller used when none is named: the thesis's MRAC."""
 DEFAULT_GAIN_SET = "hover"
+SIM_RATE_RANGE_HZ = (1.0, 1000.0)
+"""DEFAULT: the cascaded controller runs at any rate the 1 kHz simulator can step (one tick per step
+at most)."""
+
+
+def controller_names() -> tuple[str, ...]:
+    """Every name :func:`resolve_controller` accepts."""
+    from flight.control import CONTROLLER_NAMES
+
+    return (*CONTROLLER_NAMES, SIM_CONTROLLER)
+
+
+def rate_range_hz(name: str | None) -> tuple[float, float]:
+    """The loop rates (Hz, inclusive) the controller ``name`` runs at."""
+    if (name or DEFAULT_CONTROLLER) == SIM_CONTROLLER:
+        return SIM_RATE_RANGE_HZ
+    from flight.control import RATE_RANGE_HZ
+
+    return RATE_RANGE_HZ
 
 
 def uses_calibration(name: str | None) -> bool:
@@ -31,7 +51,7 @@ def resolve_controller(
     rate_hz: float,
     vehicle: Any = None,
     *,
-    gain_set: str | Path | None = None,
+    gain_set: str | Path | GainSet | None = None,
     adaptation: bool = True,
     calibration: Calibration | str | Path | None = None,
     **options: Any,

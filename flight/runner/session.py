@@ -23,19 +23,16 @@ from typing import Any
 
 from flight.control.calibration_file import ATTACHMENT_NAME, CalibrationFile, read_calibration_file
 from flight.control.coverage import Coverage, check_coverage, wrench_needs
-from flight.control.resolver import (
-    DEFAULT_CONTROLLER,
-    DEFAULT_GAIN_SET,
-    resolve_controller,
-    uses_calibration,
-)
+from flight.control.resolver import resolve_controller, uses_calibration
 from flight.errors import CalibrationError, ConfigError
 from flight.runner.runner import ControllerRunner, LandingConfig, StartConfig
+from flight.runner.selection import Selection, check_selection
 from flight.runner.watchdog import WatchdogConfig
 from flight.trajectory.flight_area import FlightArea, check_flight_area
 from flight.types import FlightController, Trajectory
 
 CONFIG_ATTACHMENT = "config.json"
+GAIN_SET_ATTACHMENT = "gain_set.toml"
 
 
 @dataclass(frozen=True)
@@ -114,13 +111,6 @@ def coverage_warnings(cal: CalibrationFile | None, coverage: Coverage) -> tuple[
     return tuple(f"calibration {where}: {w}" for w in coverage.warnings)
 
 
-def effective_gain_set(controller: str | None, gain_set: str | None) -> str | None:
-    """The gain set actually flown: none for the cascaded controller, ``hover`` when unnamed."""
-    if not uses_calibration(controller):
-        return None
-    return DEFAULT_GAIN_SET if gain_set in (None, "", "default") else gain_set
-
-
 def load_checked_calibration(
     path: Path | None, trajectory: Trajectory, vehicle: Any
 ) -> tuple[CalibrationFile, Coverage]:
@@ -158,19 +148,21 @@ def prepare_flight(request: FlightRequest, vehicle_model: Any = None) -> Prepare
     vehicle = vehicle_model if vehicle_model is not None else load_vehicle()
     label = _trajectory_label(request.trajectory_source)
     area_summary = check_flight_area(request.trajectory, label, request.flight_area)
-    name = request.controller or DEFAULT_CONTROLLER
-    gain_set = effective_gain_set(name, request.gain_set)
+    selection = check_selection(request.controller, request.gain_set, request.rate_hz)
+    name = selection.controller
     cal_file, coverage = calibration_for(name, request.calibration, request.trajectory, vehicle)
     controller = resolve_controller(
         name,
         request.rate_hz,
         vehicle,
-        gain_set=gain_set,
+        gain_set=selection.gain_set,  # the one parsed from the bytes hashed into the log
         adaptation=request.adaptation,
         calibration=cal_file.calibration if cal_file else None,
     )
-    metadata = flight_metadata(request, name, gain_set, cal_file)
+    metadata = flight_metadata(request, selection, cal_file)
     attachments = dict(request.trajectory_files)
+    if selection.gain_set_bytes is not None:
+        attachments[GAIN_SET_ATTACHMENT] = selection.gain_set_bytes
     if cal_file is not None:
         attachments[ATTACHMENT_NAME] = cal_file.data
     attachments[CONFIG_ATTACHMENT] = json.dumps(metadata["config"]).encode()
@@ -180,7 +172,7 @@ def prepare_flight(request: FlightRequest, vehicle_model: Any = None) -> Prepare
 
 
 def flight_metadata(
-    request: FlightRequest, controller: str, gain_set: str | None, cal: CalibrationFile | None
+    request: FlightRequest, selection: Selection, cal: CalibrationFile | None
 ) -> dict[str, Any]:
     """The log's metadata records: ``config``, ``calibration`` and ``safety``."""
     trajectory = dict(request.trajectory_source)
@@ -191,8 +183,9 @@ def flight_metadata(
     config = {
         "vehicle": request.vehicle_url,
         "backend": request.backend,
-        "controller": controller,
-        "gain_set": gain_set,
+        "controller": selection.controller,
+        "gain_set": selection.gain_set_label,  # a name, or the TOML file's path as given
+        "gain_set_sha256": selection.gain_set_sha256,  # of the exact bytes flown
         "adaptation": bool(request.adaptation),
         "trajectory": trajectory,
         "rate_hz": float(request.rate_hz),

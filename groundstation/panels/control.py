@@ -10,7 +10,7 @@ import viser
 
 from groundstation.panels.common import ClientContext, fmt
 from groundstation.services.calibrations import entry_label
-from groundstation.services.controller_host import ControllerChoice, controller_options
+from groundstation.services.controller_host import ControllerChoice
 
 
 class EmergencyStop:
@@ -72,7 +72,7 @@ class ControlPanel:
         self.ctx = ctx
         host = ctx.station.host
         gui = ctx.client.gui
-        self.options = controller_options()
+        self.options = host.options()
         names = list(self.options)
         choice = (
             host.choice

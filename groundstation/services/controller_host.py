@@ -126,6 +126,15 @@ class ControllerHost:
     def choice(self) -> ControllerChoice:
         return self._choice
 
+    def options(self) -> dict[str, tuple[str, ...]]:
+        """:func:`controller_options` plus the current choice's gain set (a TOML file named on
+        the command line), so the page offers, and keeps, exactly what was asked for."""
+        opts = controller_options()
+        c = self._choice
+        if c.name in opts and c.gain_set not in opts[c.name]:
+            opts[c.name] = (*opts[c.name], c.gain_set)
+        return opts
+
     # ---------------------------------------------------------------- arming
     def arm_check(self) -> ArmCheck:
         """Everything the confirmation dialog shows before arming."""

@@ -65,7 +65,9 @@ def register(parser: argparse.ArgumentParser) -> None:
         parser,
         default=None,
         help="controller name, as qrbp simulate (default: qrbp simulate's default)",
-        gain_set="hover",
+        gain_set="",
+        gain_set_help="gain set: a name (default hover) or a .toml gain-set file; flown and "
+        "recorded in the log (name, or file path and SHA-256)",
     )
     options.calibration(parser)
     options.rate(parser)

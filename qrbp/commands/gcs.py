@@ -7,6 +7,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from qrbp.commands import options
 
@@ -29,7 +30,13 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.epilog = EPILOG
     server = parser.add_argument_group("web server")
     server.add_argument("--host", default="127.0.0.1", help="bind address (others need --token)")
-    server.add_argument("--port", type=int, default=8080, help="HTTP port; busy -> next free one (printed)")  # fmt: skip
+    server.add_argument(
+        "--port",
+        type=int,
+        default=None,
+        help="HTTP port, 1..65535, refused when busy; 0: any free port; default 8080, or the next "
+        "free one when 8080 is busy (the URL printed says which)",
+    )
     server.add_argument(
         "--token",
         default=None,
@@ -64,10 +71,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     options.controller(
         parser,
         default="mrac",
-        choices=("mrac", "baseline"),
-        help="initial controller (changeable in the page)",
-        gain_set="hover",
-        gain_set_help="initial gain set of mrac",
+        help="initial controller, mrac or baseline (changeable in the page)",
+        gain_set="",
+        gain_set_help="initial gain set: a name (default hover) or a .toml gain-set file",
     )
     options.calibration(parser)
     options.rate(parser)
@@ -82,28 +88,16 @@ def register(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from groundstation.services.access import check_bind
+    from groundstation.services.access import check_bind, check_port
 
     check_bind(args.host, args.token)  # before the heavy imports: a refusal is instant
+    port = check_port(args.host, args.port)
+    config = station_config(args)  # the controller choice checked before anything starts
     from flight.errors import LinkError
     from groundstation.panels.app import GcsServer
-    from groundstation.services.station import Station, StationConfig
+    from groundstation.services.station import Station
 
-    station = Station(
-        StationConfig(
-            connect_url=args.connect,
-            backend=args.backend,
-            stand=args.stand,
-            sim_speed=args.sim_speed,
-            record_dir=args.record_dir,
-            record=not args.no_record,
-            rate_hz=args.rate_hz,
-            realtime_priority=args.realtime_priority,
-            controller=args.controller,
-            gain_set=args.gain_set if args.controller == "mrac" else "default",
-            calibration=args.calibration,
-        )
-    )
+    station = Station(config)
     server = None
     try:
         if not args.no_vehicle:
@@ -122,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
                     flush=True,
                 )
                 station.notices.warning("Not connected", str(err))
-        server = GcsServer(station, host=args.host, port=args.port, token=args.token)
+        server = GcsServer(station, host=args.host, port=port, token=args.token)
         info = {
             "url": server.url,
             "port": server.port,
@@ -148,3 +142,38 @@ def run(args: argparse.Namespace) -> int:
             "qrbp gcs: stopped (any flight was stopped and the vehicle disarmed)", file=sys.stderr
         )
     return 0
+
+
+def station_config(args: argparse.Namespace) -> Any:
+    """The :class:`StationConfig` of these options (raises ConfigError for a bad choice)."""
+    from groundstation.services.station import StationConfig
+
+    return StationConfig(
+        connect_url=args.connect,
+        backend=args.backend,
+        stand=args.stand,
+        sim_speed=args.sim_speed,
+        record_dir=args.record_dir,
+        record=not args.no_record,
+        rate_hz=args.rate_hz,
+        realtime_priority=args.realtime_priority,
+        controller=args.controller,
+        gain_set=_check_controller(args.controller, args.gain_set, args.rate_hz),
+        calibration=args.calibration,
+    )
+
+
+def _check_controller(controller: str, gain_set: str, rate_hz: float) -> str:
+    """The initial gain set, once the choice is one the page flies (refused before anything
+    starts, as the flight itself would refuse it at arming)."""
+    from flight.errors import ConfigError
+    from flight.runner.selection import check_selection
+    from groundstation.services.controller_host import controller_options
+
+    names = tuple(controller_options())
+    if controller not in names:
+        raise ConfigError(f"--controller {controller!r}: expected one of {', '.join(names)}")
+    selection = check_selection(controller, gain_set, rate_hz)
+    if controller == "baseline" and not gain_set:
+        return "default"
+    return selection.gain_set_label or "default"

@@ -84,7 +84,7 @@ def test_fly_and_ground_station_give_the_same_metadata(
     assert set(fly_meta) == {"qrbp", "config", "calibration", "safety"}
     assert fly_meta == gcs_meta
     assert fly_atts == gcs_atts
-    assert set(fly_atts) == {"short_hover.csv", "calibration.json", "config.json"}
+    assert set(fly_atts) == {"short_hover.csv", "calibration.json", "config.json", "gain_set.toml"}
     assert fly_atts["calibration.json"] == stand_calibration.read_bytes()
 
 

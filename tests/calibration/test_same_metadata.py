@@ -59,6 +59,8 @@ def _fly_from_the_station(st: Station, traj: Path) -> Path:
     # a watchdog abort on a loaded machine (late ticks) still ends disarmed with the log written;
     # what is compared here is what was recorded before arming
     assert not st.connection.health().armed
+    # the log is closed by the host's end-of-flight thread, just after the runner's end
+    _wait(lambda: st.recording.last_path is not None, 10.0, "the flight log closed")
     path = st.recording.last_path
     assert path is not None
     return path

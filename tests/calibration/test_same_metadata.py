@@ -59,6 +59,8 @@ def _fly_from_the_station(st: Station, traj: Path) -> Path:
     # a watchdog abort on a loaded machine (late ticks) still ends disarmed with the log written;
     # what is compared here is what was recorded before arming
     assert not st.connection.health().armed
+    # the log is closed by the host's end-of-flight thread, just after the runner's end
+    _wait(lambda: st.recording.last_path is not None, 10.0, "the flight log closed")
     path = st.recording.last_path
     assert path is not None
     return path
@@ -84,7 +86,7 @@ def test_fly_and_ground_station_give_the_same_metadata(
     assert set(fly_meta) == {"qrbp", "config", "calibration", "safety"}
     assert fly_meta == gcs_meta
     assert fly_atts == gcs_atts
-    assert set(fly_atts) == {"short_hover.csv", "calibration.json", "config.json"}
+    assert set(fly_atts) == {"short_hover.csv", "calibration.json", "config.json", "gain_set.toml"}
     assert fly_atts["calibration.json"] == stand_calibration.read_bytes()
 
 

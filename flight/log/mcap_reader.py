@@ -57,7 +57,7 @@ from mcap.records import (
 from mcap.stream_reader import StreamReader
 
 from flight.errors import LogFormatError
-from flight.log.recorder import MCAP_PROFILE
+from flight.log.info_summary import INDEX_RECORD, MCAP_PROFILE, decode_meta
 from flight.log.table import LazyTopics, LogTable, Recovery, euler_frame, first_present
 from flight.model.frames import C_P_FROM_J
 
@@ -588,6 +588,16 @@ def _qrbp_actuators(log: LogTable) -> pd.DataFrame | None:
     return None
 
 
+def qrbp_derived() -> dict[str, Callable[[LogTable], pd.DataFrame | None]]:
+    """The normalized groups of a qrbp log, computed from its topics."""
+    return {
+        **{g: _picker(g) for g in QRBP_CANDIDATES},
+        "attitude": _qrbp_attitude,
+        "rates": _qrbp_rates,
+        "actuators": _qrbp_actuators,
+    }
+
+
 # -- entry point -------------------------------------------------------------------------------
 def read_mcap(path: str | Path) -> LogTable:
     """Read an MCAP file; recovers cut-off files (see module docstring).
@@ -639,7 +649,7 @@ def read_mcap(path: str | Path) -> LogTable:
         time_loaders[name] = _times_loader(data, t0_ns)
     metadata = {
         "mcap": {"profile": info["profile"], "library": info["library"]},
-        **{name: _decode_meta(m) for name, m in info["meta"].items()},
+        **{name: decode_meta(m) for name, m in info["meta"].items() if name != INDEX_RECORD},
         "attachments": info["atts"],
         "message_counts": {
             (d.topic if d.topic in loaders else f"{d.topic}#{cid}"): d.count
@@ -653,23 +663,5 @@ def read_mcap(path: str | Path) -> LogTable:
         metadata=metadata,
         recovery=recovery,
         time_loaders=time_loaders,
-        derived={
-            **{g: _picker(g) for g in QRBP_CANDIDATES},
-            "attitude": _qrbp_attitude,
-            "rates": _qrbp_rates,
-            "actuators": _qrbp_actuators,
-        }
-        if is_qrbp
-        else {},
+        derived=qrbp_derived() if is_qrbp else {},
     )
-
-
-def _decode_meta(record: dict[str, str]) -> dict[str, Any]:
-    """Metadata values that the recorder JSON-encoded are decoded; plain strings stay strings."""
-    out: dict[str, Any] = {}
-    for key, value in record.items():
-        try:
-            out[key] = json.loads(value)
-        except ValueError:
-            out[key] = value
-    return out

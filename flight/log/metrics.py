@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from flight.log.info_summary import assemble_summary
 from flight.log.table import LogTable, mode_segments
 
 #: a gap is a step between samples larger than this many median steps (and > GAP_MIN_S)
@@ -108,41 +109,28 @@ def modes(log: LogTable) -> list[dict[str, Any]]:
 
 
 def summary(log: LogTable) -> dict[str, Any]:
-    """Everything ``qrbp log info`` prints (one JSON-able dict)."""
-    counts = {name: int(len(log.times_s(name))) for name in log.topics}
+    """Everything ``qrbp log info`` prints (one JSON-able dict), by reading the messages."""
     t0, t1 = log.time_span_s()
-    info: dict[str, Any] = {
-        "file": str(log.path),
-        "format": log.format,
+    parts: dict[str, Any] = {
         "duration_s": float(log.duration_s),
         "start_s": t0,
         "end_s": t1,
         "channels": log.channels,
-        "message_counts": counts,
+        "message_counts": {name: int(len(log.times_s(name))) for name in log.topics},
         "rates_hz": topic_rates_hz(log),
         "modes": modes(log),
         "gaps": topic_gaps(log),
         "normalized": log.normalized_groups(),
-        "recovery": {
-            "complete": log.recovery.complete,
-            "messages": log.recovery.messages,
-            "bytes_used": log.recovery.bytes_used,
-            "bytes_total": log.recovery.bytes_total,
-            "detail": log.recovery.describe(),
-        },
+        "tracking_rms_m": tracking_rms_m(log),
     }
-    rms = tracking_rms_m(log)
-    if rms is not None:
-        info["tracking_rms_m"] = rms
-    if log.format == "qrbp-mcap" and "qrbp" in log.metadata:
-        info["recording"] = log.metadata["qrbp"]
-    calibration = log.metadata.get("calibration") if log.format == "qrbp-mcap" else None
-    if isinstance(
-        calibration, dict
-    ):  # the calibration flown (flight.control.calibration_file.log_metadata)
-        info["calibration"] = {
-            k: calibration.get(k) for k in ("file", "sha256", "rig", "created_utc")
-        }
+    recovery = {
+        "complete": log.recovery.complete,
+        "messages": log.recovery.messages,
+        "bytes_used": log.recovery.bytes_used,
+        "bytes_total": log.recovery.bytes_total,
+        "detail": log.recovery.describe(),
+    }
+    info = assemble_summary(str(log.path), log.format, parts, recovery, log.metadata)
     if log.format == "ulog":
         info["software"] = {
             k: log.metadata["info"].get(k)

@@ -22,6 +22,10 @@ File layout
   then one record per top-level key of ``metadata`` (e.g. ``config``, ``calibration``): string
   values are stored as-is, all others JSON encoded.
 * **Attachments**: the configuration files (name -> bytes), media type from the extension.
+* **Index** (written at close): the metadata record ``qrbp.index`` holds, as JSON under
+  ``summary``, the figures ``qrbp log info`` prints that the MCAP statistics cannot give (rates,
+  gaps, modes, tracking RMS, time span), computed from what the recorder kept while recording
+  (``flight/log/close_index.py``), so ``qrbp log info`` answers without reading the messages.
 
 Channel naming (one schema design for flights and bench runs)
 -------------------------------------------------------------
@@ -75,10 +79,13 @@ from typing import Any
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
+from flight.log.close_index import RunIndex
+from flight.log.info_summary import INDEX_RECORD, MCAP_PROFILE
+
+__all__ = ["MCAP_PROFILE", "LOG_SCHEMA_VERSION", "Recorder"]
+
 #: Version of the channel layout above; readers use it to recognize qrbp files.
 LOG_SCHEMA_VERSION = "1"
-#: Profile string in the MCAP header of qrbp files.
-MCAP_PROFILE = "qrbp"
 DEFAULT_CHUNK_BYTES = 128 * 1024
 
 _POSE_IN_FRAME_SCHEMA: dict[str, Any] = {
@@ -301,6 +308,7 @@ class Recorder:
         self._max_chunk_interval_s = max_chunk_interval_s
         self._last_flush = time.monotonic()
         self._closed = False
+        self._index = RunIndex()
         self.message_count = 0
         start = datetime.now(UTC)
         self._write_metadata_records(start, metadata or {})
@@ -356,10 +364,18 @@ class Recorder:
         return channel_id
 
     # -- writing -----------------------------------------------------------------------------
-    def _add(self, channel_id: int, t_s: float, data: bytes) -> None:
+    def _add(
+        self,
+        channel: str,
+        channel_id: int,
+        t_s: float,
+        data: bytes,
+        record: Mapping[str, Any] | None,
+    ) -> None:
         if not t_s >= 0.0:
             raise ValueError(f"t_s={t_s}: expected a time >= 0 s since the start of the run")
         log_time = round(t_s * 1e9)
+        self._index.add(channel, log_time, record)
         seq = self._sequence[channel_id]
         self._sequence[channel_id] = seq + 1
         self._writer.add_message(
@@ -381,7 +397,7 @@ class Recorder:
             self._check_open()
             channel_id = self._channel_id(channel, record)
             payload = {"t_s": float(t_s), **record}
-            self._add(channel_id, t_s, _encode(payload))
+            self._add(channel, channel_id, t_s, _encode(payload), record)
 
     def write_many(
         self, channel: str, t_s: Sequence[float] | np.ndarray, columns: Mapping[str, Any]
@@ -415,8 +431,8 @@ class Recorder:
             first = {k: lists[k][0] for k in keys}
             channel_id = self._channel_id(channel, first)
             for t, row in zip(times.tolist(), rows):
-                payload = {"t_s": t, **dict(zip(keys, row))}
-                self._add(channel_id, t, _encode(payload))
+                record = dict(zip(keys, row))
+                self._add(channel, channel_id, t, _encode({"t_s": t, **record}), record)
 
     def write_pose(
         self,
@@ -443,7 +459,7 @@ class Recorder:
             channel_id = self._channels.get(channel)
             if channel_id is None:
                 channel_id = self._register(channel, "foxglove.PoseInFrame", _POSE_IN_FRAME_SCHEMA)
-            self._add(channel_id, t_s, _encode(msg))
+            self._add(channel, channel_id, t_s, _encode(msg), None)
 
     def flush(self) -> None:
         """Close the chunk in progress and hand it to the OS (e.g. before a risky manoeuvre)."""
@@ -464,10 +480,21 @@ class Recorder:
                 return
             self._closed = True
             try:
+                self._write_index()
                 self._writer.finish()
             finally:
                 self._file.flush()
                 self._file.close()
+
+    def _write_index(self) -> None:
+        """The ``qrbp.index`` record (module docstring); none if the file must be scanned."""
+        try:
+            parts = self._index.summary_parts(self.path)
+        except Exception:  # the log itself must be finished whatever the index does; info scans
+            return
+        if parts is not None:  # NaN kept as JSON NaN: the scan path reports NaN too
+            text = json.dumps(parts, default=_json_default)
+            self._writer.add_metadata(INDEX_RECORD, {"summary": text})
 
     def __enter__(self) -> Recorder:
         return self

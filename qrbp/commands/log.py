@@ -18,6 +18,7 @@ from qrbp.commands import options
 EPILOG = """examples:
   qrbp log info run.mcap                       summary: channels, rates, modes, gaps, tracking RMS
   qrbp log info flight.ulg --json              the same as one JSON object
+  qrbp log info run.mcap --scan                the same, read from every message (no index)
   qrbp log info tests/data/acsl_flight_logs/2024_07_23/flight_run_13_58_09   (a laboratory flight)
   qrbp log plot run.mcap --preset flight --out run.png     (Fig. 5.1-5.4 layout)
   qrbp log plot flight.ulg --out review.html               (Flight Review-like, by flight mode)
@@ -43,6 +44,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     log_help = "MCAP, PX4 ULog, or laboratory log (file or flight folder)"
     p = add("info", "summary of a log")
     p.add_argument("file", type=Path, help=log_help)
+    p.add_argument("--scan", action="store_true",
+                   help="read every message even if the file has the recorder's index")  # fmt: skip
     options.output(p)
     p.set_defaults(func=run_info)
 
@@ -89,11 +92,21 @@ def _print_json(obj: dict[str, Any]) -> None:
     sys.stdout.write(json.dumps(_clean(obj), allow_nan=False) + "\n")
 
 
-def run_info(args: argparse.Namespace) -> int:
-    from flight.log import read_log
-    from flight.log.metrics import summary
+def _info(path: Path, scan: bool) -> dict[str, Any]:
+    """From the recorder's index when the file has one (no pandas import), else by reading it."""
+    from flight.log.info_summary import indexed_summary
 
-    info = summary(read_log(args.file))
+    info = None if scan else indexed_summary(path)
+    if info is None:
+        from flight.log import read_log
+        from flight.log.metrics import summary
+
+        info = summary(read_log(path))
+    return info
+
+
+def run_info(args: argparse.Namespace) -> int:
+    info = _info(args.file, args.scan)
     if args.json:
         _print_json(info)
         return 0

@@ -82,7 +82,7 @@ def test_independent_reader_reads_recorder_file(flight_file: tuple[Path, dict[st
     assert report["statistics_message_count"] == total
     assert report["schemas"]["/pose"] == "foxglove.PoseInFrame"
     assert report["attachments"] == ["gains.toml"]
-    assert set(report["metadata"]) == {"qrbp", "config", "calibration"}
+    assert set(report["metadata"]) == {"qrbp", "config", "calibration", "qrbp.index"}
 
 
 def test_python_reader_agrees(flight_file: tuple[Path, dict[str, int]]) -> None:

@@ -34,10 +34,21 @@ VALUE_FIELDS: dict[str, tuple[str, ...]] = {
 }
 
 
+_SCALARS = (float, int, bool, str)
+
+
 def _layout(record: Mapping[str, Any]) -> tuple[tuple[str, int], ...]:
-    """(field, list length or -1) of every field, in order."""
+    """(field, list length or -1) of every field, in order (called for every message)."""
     return tuple(
-        (k, len(v) if isinstance(v, list | tuple | np.ndarray) else -1) for k, v in record.items()
+        [
+            (
+                k,
+                -1
+                if type(v) in _SCALARS or not isinstance(v, list | tuple | np.ndarray)
+                else len(v),
+            )
+            for k, v in record.items()
+        ]
     )
 
 

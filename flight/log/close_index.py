@@ -84,14 +84,14 @@ class RunIndex:
             fields = VALUE_FIELDS.get(channel, ()) if layout is not None else ()
             data = self._channels[channel] = _Channel(layout, fields)
         elif layout != data.layout:
-            self.consistent = False
+            self.consistent = False  # no index will be written: stop collecting values
         data.times.append(log_time_ns)
-        if record is None:
+        if record is None or not self.consistent:
             return
         for name, values in data.values.items():
             value = record.get(name)
-            if isinstance(values, array):
-                values.extend(math.nan if v is None else float(v) for v in value)
+            if isinstance(values, array):  # a list field of the (checked) first layout
+                values.extend(math.nan if v is None else float(v) for v in record[name])
             else:
                 values.append(value)
 

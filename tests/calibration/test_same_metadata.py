@@ -30,6 +30,8 @@ def _records(path: Path) -> tuple[dict[str, dict[str, str]], dict[str, bytes]]:
         meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         atts = {a.name: a.data for a in reader.iter_attachments()}
     meta["qrbp"].pop("start_utc")  # when each flight started: the only record that must differ
+    # the recorder's close-time index summarizes the recorded data, not the request
+    meta.pop("qrbp.index", None)
     return meta, atts
 
 

@@ -223,9 +223,10 @@ def test_stand_is_drawn_while_a_vehicle_is_on_one(page: Any, gcs: GcsServer) -> 
     nodes = ui.scene.ctx.client.scene._handle_from_node_name  # server-side scene of this browser
     connection.start_simulated(stand="pendulum-wood")
     try:
-        wait_until(lambda: "/stand/rod" in nodes, 30, "the pendulum's rod in the scene")
-        assert "/vehicle/stand/stud" in nodes
-        assert "/stand/foot_ns/label" in nodes  # "stand: pendulum-wood" (drawn in WebGL, not DOM)
+        # the parts are added one by one (rod, stud, label): wait for all of them
+        parts = ("/stand/rod", "/vehicle/stand/stud", "/stand/foot_ns/label")
+        wait_until(lambda: all(p in nodes for p in parts), 30, "the pendulum's parts in the scene")
+        # the label reads "stand: pendulum-wood" (drawn in WebGL, not in the DOM)
     finally:
         connection.close()
     wait_until(lambda: not any(n.startswith("/stand") for n in nodes), 30, "the stand removed")

@@ -15,13 +15,12 @@ and the adaptive-gain norms over time for the rotor-fault case).
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from flight.atomic_write import atomic_path
 from flight.errors import ConfigError
 from flight.sim.model_error import ModelError
 from flight.simulate import SimResult, SimStatus, run_simulation
@@ -207,13 +206,8 @@ def plot_suite(
     ax.legend(fontsize=7)
     fig.tight_layout()
     path = path.resolve()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".png")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with atomic_path(path, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=110)
     finally:
         plt.close(fig)

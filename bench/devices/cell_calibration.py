@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.files import atomic_write_text
 from bench.rig import Rig
+from flight.atomic_write import atomic_write_text
 from flight.errors import CalibrationError
 
 G_M_S2 = 9.80665

@@ -22,14 +22,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from flight.atomic_write import atomic_write_text
 from flight.control.polymap import PolyMap
 from flight.control.thrust_maps import MAP_INPUTS, MAP_NAMES, Calibration
 from flight.errors import CalibrationError
@@ -253,20 +252,6 @@ def calibration_document(
     }
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_calibration(
     document: Mapping[str, Any], out_root: Path, stamp: str | None = None
 ) -> Path:
@@ -282,7 +267,7 @@ def write_calibration(
     while path.exists():
         path = path.with_name(f"{stamp}-{n}.json")
         n += 1
-    _atomic_write(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
+    atomic_write_text(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
     return path
 
 

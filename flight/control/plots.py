@@ -10,13 +10,12 @@ and roll, regular in hover (:mod:`flight.control.attitude`).
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from flight.atomic_write import atomic_path
 from flight.errors import ConfigError
 from flight.model.frames import longitudinal_pitch_rad, quat_to_p_euler
 
@@ -71,14 +70,9 @@ def plot_result(result: Any, path: str | Path, title: str | None = None) -> Path
         axes[2][c].set_xlabel("t [s]")
     fig.suptitle(title or f"{result.profile} with {result.controller}: {result.status.value}")
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".plot-", suffix=".png", dir=out.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=100)
-        os.replace(tmp, out)
+        with atomic_path(out, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=100)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return out

@@ -222,7 +222,7 @@ class _FlushingFile:
     """
 
     def __init__(self, path: Path, fsync: bool) -> None:
-        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
         self._pos = 0
         self._fsync = fsync
         self.bytes_written = 0

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from flight.atomic_write import atomic_path
 from flight.control.calibration_file import ATTACHMENT_NAME
 from flight.errors import ConfigError
 from flight.log.recorder import Recorder
@@ -58,18 +57,11 @@ def write_csv(result: SimResult, path: Path) -> None:
             result.battery_v,
         ]
     )
-    path = path.resolve()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(CSV_COLUMNS)
-            for row in table:
-                w.writerow([f"{v:.6g}" for v in row])
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path.resolve()) as tmp, tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for row in table:
+            w.writerow([f"{v:.6g}" for v in row])
 
 
 def write_mcap(result: SimResult, path: Path, calibration: Any = None) -> None:

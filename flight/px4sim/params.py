@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import threading
 from dataclasses import dataclass
 from pathlib import Path
 
+from flight.atomic_write import atomic_write_text
 from flight.errors import ConfigError
 from flight.link.px4 import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
 
@@ -101,15 +100,7 @@ class ParamStore:
     def _save(self) -> None:
         if self._path is None:
             return
-        self._path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=self._path.parent, prefix=self._path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(self._values, f, indent=1, sort_keys=True)
-            os.replace(tmp, self._path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write_text(self._path, json.dumps(self._values, indent=1, sort_keys=True))
 
     def __len__(self) -> int:
         return len(self._names)

@@ -28,6 +28,15 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     )
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    # flights armed without --out are logged by default (flight.outputs.logs_dir): into a
+    # temporary folder during the tests (subprocesses inherit it), never the working folder
+    if not os.environ.get("QRBP_LOG_DIR"):
+        import tempfile
+
+        os.environ["QRBP_LOG_DIR"] = tempfile.mkdtemp(prefix="qrbp-test-logs-")
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     if config.getoption("--hardware-url"):
         return

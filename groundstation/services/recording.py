@@ -1,19 +1,18 @@
 """Recording on/off: whether the next flight gets an MCAP log (flight.log's Recorder, written by the runner).
 
 The runner writes every tick to the recorder it is given; this service decides whether there is
-one, where it goes (``<directory>/<UTC time>-<trajectory>.mcap``) and closes it when the run ends.
+one, where it goes (``<directory>/<UTC time>-<trajectory>.mcap``, :func:`flight.outputs.time_named`) and closes it when the run ends.
 The switch applies to the next flight: a log cannot be cut in the middle of one without losing
 the context a reader needs, so toggling during a flight is refused with a message.
 """
 
 from __future__ import annotations
 
-import re
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
+from flight.outputs import time_named
 from groundstation.services.errors import ActionRefused
 
 
@@ -57,13 +56,7 @@ class RecordingControl:
             if self._current is not None:
                 raise ActionRefused(f"a recording is already open: {self._current_path}")
             self.directory.mkdir(parents=True, exist_ok=True)
-            stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
-            safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", label).strip("_")[:60] or "flight"
-            path = self.directory / f"{stamp}-{safe}.mcap"
-            n = 1
-            while path.exists():
-                n += 1
-                path = self.directory / f"{stamp}-{safe}-{n}.mcap"
+            path = time_named(self.directory, label[:60])
             self._current = Recorder(
                 path, kind="flight", metadata=metadata, attachments=attachments
             )

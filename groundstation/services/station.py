@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from flight.outputs import logs_dir
 from groundstation.services.calibrations import CalibrationCatalog
 from groundstation.services.connection import VehicleConnection
 from groundstation.services.controller_host import ControllerChoice, ControllerHost
@@ -24,7 +25,7 @@ class StationConfig:
     backend: str = "pymavlink"
     stand: str = "free"
     sim_speed: float = 1.0
-    record_dir: Path = Path("flights")
+    record_dir: Path = field(default_factory=logs_dir)
     record: bool = True
     rate_hz: float = 100.0
     realtime_priority: int | None = None  # SCHED_FIFO level for the runner's flights (None: off)

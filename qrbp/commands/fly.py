@@ -83,8 +83,10 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="run this process's threads under SCHED_FIFO (loop at N, 1..99; needs CAP_SYS_NICE): "
         "keeps tick lateness low on a busy computer",
     )
-    options.output(parser, out_help="flight log", metavar="FILE.mcap",
-                   json_help="print one JSON summary on stdout")  # fmt: skip
+    out = options.output(parser, out_help="flight log (default: an armed flight is logged to "
+                         "logs/TIME-PROFILE.mcap)", metavar="FILE.mcap",
+                         json_help="print one JSON summary on stdout")  # fmt: skip
+    out.add_argument("--no-log", action="store_true", help="keep no log of the flight")
     parser.set_defaults(func=run)
 
 
@@ -92,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from flight.runner.session import FlightRequest, prepare_flight
 
     trajectory, traj_source, traj_files = _trajectory(args)
+    log_path = flight_log_path(args)
     url = with_dds_options(
         _url(args.connect, args.lockstep, args.rate_hz),
         setpoints=args.setpoints,
@@ -117,7 +120,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"qrbp fly: warning: {warning}", file=sys.stderr)
     vehicle = _open_vehicle(url, args.backend, args.connect_timeout, args.rate_hz)
     try:
-        recorder = flight.open_recorder(args.out) if args.out is not None else None
+        recorder = writing = None
+        if log_path is not None:
+            # an existing log (--overwrite) is replaced only once a flight has been recorded
+            writing = log_path.with_name(f".{log_path.name}.new") if log_path.exists() else log_path
+            log_path.parent.mkdir(parents=True, exist_ok=True)
+            recorder = flight.open_recorder(writing)
         runner: ControllerRunner | None = None
         try:
             runner = flight.runner(vehicle, recorder)
@@ -134,20 +142,42 @@ def run(args: argparse.Namespace) -> int:
                 runner.stop(f"qrbp fly: {type(err).__name__}", interrupted=_is_ctrl_c(err))
                 raise
         finally:
-            if recorder is not None:
+            if recorder is not None and writing is not None:
                 recorder.close()
                 if runner is None or runner.state in (RunnerState.IDLE, RunnerState.CHECKED):
-                    args.out.unlink(missing_ok=True)  # nothing was flown: leave no empty log
+                    writing.unlink(missing_ok=True)  # nothing was flown: leave no empty log
+                    log_path = None
+                elif writing != log_path:
+                    writing.replace(log_path)  # type: ignore[arg-type]
     finally:
         vehicle.close()
     summary = result_summary(result)
     if args.json:
         print(json.dumps(json_safe(summary), allow_nan=False))
     else:
-        _print_human(summary, args.out)
+        _print_human(summary, None)
+    if log_path is not None:
+        options.wrote(args, "flight log", log_path)
     if result.termination is Termination.INTERRUPTED:
         return 130
     return 0 if result.success else 1
+
+
+def flight_log_path(args: argparse.Namespace) -> Path | None:
+    """The flight log: ``--out`` (checked: .mcap, not existing unless ``--overwrite``), else an
+    armed flight's ``logs/TIME-PROFILE.mcap`` (none with ``--no-log`` or without ``--arm``)."""
+    from flight.outputs import check_file, check_folder, logs_dir, time_named
+
+    if args.out is not None:
+        if args.no_log:
+            raise ConfigError("--no-log and --out: give one of them")
+        return check_file(args.out, option="--out", what="flight log", suffixes=(".mcap",),
+                          overwrite=args.overwrite)  # fmt: skip
+    if args.no_log or not args.arm:
+        return None
+    label = args.trajectory.stem if args.trajectory is not None else (args.profile or "hover")
+    check_folder(logs_dir(), option="logs folder", what="flight logs", resume=True)
+    return time_named(logs_dir(), label)  # the folder is made when the log is opened
 
 
 def _is_ctrl_c(err: BaseException) -> bool:

@@ -26,6 +26,8 @@ EMERGENCY STOP is always at the top. Other browsers watch until the holder relea
 
 
 def register(parser: argparse.ArgumentParser) -> None:
+    from flight.outputs import logs_dir
+
     parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
     server = parser.add_argument_group("web server")
@@ -64,8 +66,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--record-dir",
         type=Path,
-        default=Path("flights"),
-        help="where flight logs go",
+        default=logs_dir(),
+        help="where flight logs go (every armed flight is logged, by time; as qrbp fly)",
     )
     parser.add_argument("--no-record", action="store_true", help="start with recording off")
     options.controller(

@@ -287,15 +287,37 @@ def output(
     metavar: str = "PATH",
     required: bool = False,
     json_help: str = "print exactly one JSON object on stdout",
-) -> None:
-    """``--out PATH`` (when ``out_help`` is given) and ``--json``."""
+    overwrite: bool | None = None,
+) -> Any:
+    """``--out PATH`` (when ``out_help`` is given), ``--overwrite`` (by default with ``--out``)
+    and ``--json``; returns the group (a command adds its other outputs to it)."""
     group = parser.add_argument_group("output")
     if out_help is not None:
         group.add_argument(
             "--out", type=Path, default=None, metavar=metavar, required=required, help=out_help
         )
+    if overwrite if overwrite is not None else out_help is not None:
+        overwrite_option(group)
     if json_help:
         group.add_argument("--json", action="store_true", help=json_help)
+    return group
+
+
+def overwrite_option(parser: argparse.ArgumentParser | Any) -> None:
+    """``--overwrite``: replace an existing output (log, run folder, report, plot, calibration
+    file); without it an existing one is refused before anything runs (:mod:`flight.outputs`)."""
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace existing outputs (without it an existing file or run folder is refused "
+        "before anything runs)",
+    )
+
+
+def wrote(args: argparse.Namespace, what: str, path: Path | str) -> None:
+    """One line ``wrote WHAT: PATH``: on stdout, or on stderr when ``--json`` has stdout."""
+    stream = sys.stderr if getattr(args, "json", False) else sys.stdout
+    print(f"wrote {what}: {path}", file=stream)
 
 
 def stand(

@@ -20,12 +20,16 @@ from bench.clock import WallClock
 from bench.devices.can_loadcell import CanLoadCells, tared
 from bench.devices.cell_calibration import (
     CellCalibration,
+    check_cell_file,
     fit_known_weights,
+    read_cell_calibration,
+    retared,
     save_cell_calibration,
 )
 from bench.rig import Rig, load_rig
 from flight.errors import ConfigError, QrbpError
 from flight.model.params import GRAVITY_M_S2
+from flight.outputs import check_folder
 
 SIM_CAN = "sim:"
 """The ``can`` value naming the simulated cells."""
@@ -96,25 +100,49 @@ def default_folder(rig_name: str) -> Path:
     return Path("calib_data") / rig_name / "cells"
 
 
-def tare(rig_name: str, can: str | None, duration_s: float, out: Path | None) -> dict[str, Any]:
-    """Zero every cell (nothing on the stand, motors off); one calibration file per cell."""
+def _check_outputs(folder: Path, names: Sequence[str], overwrite: bool) -> None:
+    """Before anything is measured: the folder can be written, no file replaced unasked."""
+    check_folder(folder, option="--out", what="cell calibration folder", resume=True)
+    for name in names:
+        check_cell_file(folder / f"{name}.json", overwrite)
+
+
+def tare(
+    rig_name: str, can: str | None, duration_s: float, out: Path | None, overwrite: bool = False
+) -> dict[str, Any]:
+    """Zero every cell (nothing on the stand, motors off); one calibration file per cell.
+
+    A cell whose current file is a known-weight calibration keeps its ``newton_per_count``; only
+    its zero changes (``docs/outputs.md``). Every replaced file is kept in ``history/``.
+    """
+    rig = load_rig(rig_name)
+    folder = out or default_folder(rig.name)
+    _check_outputs(folder, [c.name for c in rig.cells], overwrite)
+    previous = {
+        c.name: read_cell_calibration(folder / f"{c.name}.json")
+        for c in rig.cells
+        if (folder / f"{c.name}.json").exists()
+    }
     with open_cells(rig_name, can) as cells:
         means = mean_counts(cells.sensor, duration_s)
-    rig = cells.rig
-    folder = out or default_folder(rig.name)
-    written = {}
+    written, kept_slope = {}, []
     for cell in rig.cells:
         if cell.name not in means:
             raise QrbpError(f"cell {cell.name}: no readings during tare")
         t = tared(cell, means[cell.name])
-        cal = CellCalibration(
+        measured = CellCalibration(
             cell.name, t.newton_per_count, t.zero_counts, (), (), (means[cell.name],)
         )
-        written[cell.name] = str(save_cell_calibration(cal, folder / f"{cell.name}.json"))
+        cal = retared(previous.get(cell.name), measured)
+        if cal.known_weight:
+            kept_slope.append(cell.name)
+        path = save_cell_calibration(cal, folder / f"{cell.name}.json", overwrite=overwrite)
+        written[cell.name] = str(path)
     return {
         "rig": rig.name,
         "zero_counts": {k: round(v, 1) for k, v in means.items()},
         "files": written,
+        "kept_known_weight_slope": kept_slope,
     }
 
 
@@ -126,16 +154,19 @@ def calibrate_cell(
     duration_s: float,
     out: Path | None,
     prompt: Callable[[float], None],
+    overwrite: bool = False,
 ) -> dict[str, Any]:
     """Known-weight calibration of one cell (linear fit, residuals), saved as its file.
 
     ``prompt(kg)`` asks the operator to put the weight on (hardware); the simulated cells are
     loaded by the code.
     """
+    rig = load_rig(rig_name)
+    if cell not in {c.name for c in rig.cells}:
+        raise ConfigError(f"cell {cell!r} not in rig {rig.name}: {[c.name for c in rig.cells]}")
+    folder = out or default_folder(rig.name)
+    _check_outputs(folder, [cell], overwrite)
     with open_cells(rig_name, can) as cells:
-        rig = cells.rig
-        if cell not in {c.name for c in rig.cells}:
-            raise ConfigError(f"cell {cell!r} not in rig {rig.name}: {[c.name for c in rig.cells]}")
         counts = []
         for kg in masses_kg:
             if cells.put_mass is not None:
@@ -144,7 +175,7 @@ def calibrate_cell(
                 prompt(kg)
             counts.append(mean_counts(cells.sensor, duration_s)[cell])
     cal = fit_known_weights(cell, list(masses_kg), counts)
-    path = save_cell_calibration(cal, (out or default_folder(rig.name)) / f"{cell}.json")
+    path = save_cell_calibration(cal, folder / f"{cell}.json", overwrite=overwrite)
     return {
         "cell": cell,
         "newton_per_count": cal.newton_per_count,

@@ -365,10 +365,15 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 def _cmd_tare(args: argparse.Namespace) -> int:
     from bench.cells import tare
 
-    result = tare(args.rig, args.can, args.duration, args.out)
+    result = tare(args.rig, args.can, args.duration, args.out, overwrite=args.overwrite)
     zero = result["zero_counts"]
     print(json.dumps(result) if args.json else
-          "\n".join(f"{k}: zero {v:.1f} counts" for k, v in zero.items()))  # fmt: skip
+          "\n".join(f"{k}: zero {v:.1f} counts" + (" (known-weight newton_per_count kept)"
+                                                    if k in result["kept_known_weight_slope"]
+                                                    else "")
+                    for k, v in zero.items()))  # fmt: skip
+    for path in result["files"].values():
+        options.wrote(args, "cell calibration", path)
     return 0
 
 
@@ -385,8 +390,9 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
     masses = _floats(args.masses, "masses") or ()
     res = calibrate_cell(args.rig, args.cell, masses, args.can, args.duration, args.out,
-                         _prompt_weight(args.cell))  # fmt: skip
+                         _prompt_weight(args.cell), overwrite=args.overwrite)  # fmt: skip
     print(json.dumps(res) if args.json else
           f"{args.cell}: {res['newton_per_count']:.6g} N/count, zero {res['zero_counts']}, "
-          f"residual RMS {res['residual_rms_n']:.4f} N -> {res['file']}")  # fmt: skip
+          f"residual RMS {res['residual_rms_n']:.4f} N")  # fmt: skip
+    options.wrote(args, "cell calibration", res["file"])
     return 0

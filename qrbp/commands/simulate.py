@@ -190,7 +190,7 @@ def _run_suite(args: argparse.Namespace) -> int:
     from flight.uncertainty_suite import compare, plot_suite, run_suite, suite_names, table
 
     names = suite_names(args.suite)
-    plot = args.plot or Path(f"{args.suite}-suite.png")
+    plot = suite_plot(args)
     controllers = _compared(args.compare) if args.compare else ("baseline", "mrac")
     quiet = args.json or not sys.stderr.isatty()
     rows, results = run_suite(
@@ -216,7 +216,7 @@ def _run_suite(args: argparse.Namespace) -> int:
             f"{verdict['worst_change'] * 100:+.1f} %, new crashes: "
             f"{', '.join(verdict['new_crashes']) or 'none'}"
         )
-        print(f"figure written to {plot}")
+    options.wrote(args, "figure", plot)
     return 0
 
 
@@ -263,9 +263,40 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
     return 0 if report["n_unstable"] == 0 else 1
 
 
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, before anything is simulated, outputs that would not be written, or would replace
+    an existing file without ``--overwrite`` (:mod:`flight.outputs`)."""
+    from flight.outputs import check_file
+
+    mode = next(
+        (opt for opt, on in (("--suite", args.suite), ("--monte-carlo", args.monte_carlo),
+                             ("--compare", args.compare)) if on is not None),
+        None,
+    )  # fmt: skip
+    if mode is not None and args.out is not None:
+        raise ConfigError(
+            f"--out {args.out}: {mode} writes no time history (one flight's); leave --out out "
+            "and use --json for its report"
+        )
+    if mode in ("--monte-carlo", "--compare") and args.plot is not None:
+        raise ConfigError(
+            f"--plot {args.plot}: {mode} draws no figure; --plot goes with one flight or --suite"
+        )
+    if args.out is not None:
+        check_file(args.out, option="--out", what="time history", suffixes=(".csv", ".mcap"),
+                   overwrite=args.overwrite)  # fmt: skip
+    plot = args.plot if args.plot is not None or not args.suite else suite_plot(args)
+    if plot is not None:
+        check_file(plot, option="--plot", what="plot", suffixes=(".png",),
+                   overwrite=args.overwrite)  # fmt: skip
+
+
+def suite_plot(args: argparse.Namespace) -> Path:
+    return args.plot or Path(f"{args.suite}-suite.png")
+
+
 def run(args: argparse.Namespace) -> int:
-    if args.plot is not None and args.plot.suffix.lower() != ".png":
-        raise ConfigError(f"--plot {args.plot}: expected a .png file name")
+    check_outputs(args)
     if args.suite:
         return _run_suite(args)
     err = model_error_of(args)
@@ -274,10 +305,6 @@ def run(args: argparse.Namespace) -> int:
     if args.compare:
         return _run_compare(args, err)
     out: Path | None = args.out
-    if out is not None:
-        from flight.log.simulation import check_output_path
-
-        check_output_path(out)
     cal_file, calibration_options = _calibration(args)
     result = _simulate(args, args.controller, err, calibration_options)
     if out is not None:
@@ -292,7 +319,11 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        _print_human(summary, out)
+        _print_human(summary, None)
+    if out is not None:
+        options.wrote(args, "time history", out)
+    if args.plot is not None:
+        options.wrote(args, "plot", args.plot)
     return 0 if result.status is SimStatus.COMPLETED else 1
 
 

@@ -29,6 +29,7 @@ from bench.plans.stand import (
 from bench.rig import load_rig
 from bench.runlog import read_results
 from flight.errors import ConfigError
+from flight.outputs import check_folder, check_not_existing
 
 FAST_TICK_S = 0.05
 """Runner tick of the simulated stand in simulated time: each tick is one lockstep setpoint
@@ -46,6 +47,10 @@ PROPS_DIR = Path(__file__).resolve().parents[1] / "tests" / "data" / "props"
 them when the folder is there (a source checkout)."""
 
 EXPERIMENTS = ("thrust", "mx", "my", "mz")
+RUN_FILES = ("journal.jsonl", "run.mcap", "samples.csv", "maps.png", "manufacturer.png")
+"""What a stand run writes into its folder (besides ``run.N.mcap`` of resumed attempts and the
+calibration files, which are never replaced)."""
+PLOTS = ("maps.png", "manufacturer.png")
 """One experiment of the characterization; None means all four in order."""
 
 
@@ -120,6 +125,9 @@ class StandRun:
     lever: bool = False
     vehicle: Path | None = None
     plots: bool = True
+    overwrite: bool = False
+    """Replace what an existing run folder holds (a run folder with anything in it is otherwise
+    refused, unless ``resume``)."""
 
 
 def check_run(run: StandRun) -> None:
@@ -129,6 +137,26 @@ def check_run(run: StandRun) -> None:
         )
     if not run.sim and not run.connect:
         raise ConfigError("give --connect URL (vehicle) or --connect sim: (simulated stand)")
+    check_folder(run.out, option="--out", what="run folder", overwrite=run.overwrite,
+                 resume=run.resume)  # fmt: skip
+
+
+def _clear_run_folder(out: Path) -> None:
+    """With ``overwrite``: remove the files an earlier run left in ``out`` (calibrations stay)."""
+    for name in RUN_FILES:
+        (out / name).unlink(missing_ok=True)
+    for old in out.glob("run.*.mcap"):
+        old.unlink()
+
+
+def _forget_failed_start(out: Path, created: bool) -> None:
+    """A run that ended before its first step: nothing to resume, so it leaves nothing that would
+    refuse the same command again (its journal and empty log are removed; the folder too, when
+    this run created it and it is empty now)."""
+    for name in ("journal.jsonl", "run.mcap", "samples.csv"):
+        (out / name).unlink(missing_ok=True)
+    if created and out.is_dir() and not any(out.iterdir()):
+        out.rmdir()
 
 
 def tick_for(run: StandRun) -> float:
@@ -157,10 +185,19 @@ def run_stand(
     check_run(run)
     rig = cfg.rig
     plan = plan_for(cfg, run.experiment)
+    created = not run.out.exists()
+    if run.overwrite and not run.resume:
+        _clear_run_folder(run.out)
     run.out.mkdir(parents=True, exist_ok=True)
-    journal = _journal(run, journal_header(rig, plan))
+    try:
+        journal = _journal(run, journal_header(rig, plan))
+    except BaseException:
+        if created:
+            _forget_failed_start(run.out, created)
+        raise
     tick_s = tick_for(run)
     session = sensor = vehicle = recorder = None
+    result = None
     try:
         if run.sim:
             from bench.devices.sim_stand import CellBehaviour
@@ -211,6 +248,12 @@ def run_stand(
                 sensor.close()
             if vehicle is not None:
                 vehicle.close()
+        if (
+            not run.resume
+            and not journal.state.completed
+            and (result is None or result.status != "completed")
+        ):
+            _forget_failed_start(run.out, created)
     summary = summarize(result, run.out, plan)
     if result.status == "completed":
         summary.update(fit_run(run.out, rig.name, run.calib_root, run))
@@ -297,10 +340,18 @@ def refit(
     out: Path | None = None,
     calib_root: Path = Path("calib_data"),
     vehicle: Path | None = None,
+    overwrite: bool = False,
 ) -> dict[str, Any]:
-    """Refit the maps from a run log (.mcap) or journal (.jsonl); write a new calibration file."""
+    """Refit the maps from a run log (.mcap) or journal (.jsonl); write a new calibration file.
+
+    The plots go to ``out`` (default: the log's folder); plots already there are refused unless
+    ``overwrite``, before anything is read (the calibration file is always a new one)."""
     from flight.log.recorder import software_version
 
+    plot_folder = out or log.parent
+    check_folder(plot_folder, option="--out", what="plot folder", resume=True)
+    check_not_existing((plot_folder / p for p in plot_names()), what="plot", overwrite=overwrite,
+                       elsewhere="--out DIR for another folder")  # fmt: skip
     results, meta = read_results(log)
     rig_name = rig or meta.get("config.rig") or meta.get("rig") or "unknown-rig"
     rig_name = json.loads(rig_name) if rig_name.startswith('"') else rig_name
@@ -337,6 +388,11 @@ def maps_summary(fit: Any) -> dict[str, Any]:
             "hysteresis": fit.data[k].hysteresis,
         }
     return out
+
+
+def plot_names() -> tuple[str, ...]:
+    """The plots :func:`plots` writes."""
+    return PLOTS if PROPS_DIR.is_dir() else PLOTS[:1]
 
 
 def plots(fit: Any, out: Path) -> list[str]:

@@ -98,14 +98,18 @@ def check_folder(
     return path
 
 
-def check_not_existing(paths: Iterable[Path], *, option: str, what: str, overwrite: bool) -> None:
+def check_not_existing(
+    paths: Iterable[Path], *, what: str, overwrite: bool, elsewhere: str = "another name"
+) -> None:
     """Refuse when any of ``paths`` (the fixed file names a command writes into a folder)
-    exists and ``overwrite`` is off."""
+    exists and ``overwrite`` is off; ``elsewhere`` says how to write them somewhere else."""
     if overwrite:
         return
     for p in paths:
         if Path(p).exists():
-            raise ConfigError(f"{option} {p}: the {what} already exists; {OVERWRITE_HINT}")
+            raise ConfigError(
+                f"{p}: the {what} already exists; give --overwrite to replace it, or {elsewhere}"
+            )
 
 
 def _check_writable_folder(folder: Path, option: str, path: Path, *, create: bool) -> None:

@@ -264,6 +264,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         lever=args.lever,
         vehicle=args.vehicle,
         plots=not args.no_plots,
+        overwrite=args.overwrite,
     )
     from bench.characterize import check_run, plan_for
 
@@ -284,6 +285,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         _print_summary(summary)
+    if Path(summary["out"]).is_dir():
+        options.wrote(args, "run folder", summary["out"])
+    _say_wrote(args, summary)
     return {"completed": 0, "interrupted": 130}.get(result.status, 3)
 
 
@@ -335,15 +339,12 @@ def _print_summary(s: dict[str, Any]) -> None:
     if s.get("reason"):
         print(f"  reason: {s['reason']}")
     if s.get("calib_file"):
-        print(f"  calibration: {s['calib_file']}")
         for k, m in s["maps"].items():
             c = ", ".join(f"{x:.4g}" for x in m["coefficients"])
             print(f"  {k}: [{c}] on [{m['valid_range'][0]:.3g}, {m['valid_range'][1]:.3g}], "
                   f"RMS {m['residual_rms']:.4f}, R^2 {m['r2']:.4f}, "
                   f"max |dU| vs thesis {m['max_dev_from_thesis_u']:.4f} "
                   f"(through the origin {m['max_dev_from_thesis_anchored_u']:.4f})")  # fmt: skip
-    for p in s.get("plots", []):
-        print(f"  plot: {p}")
 
 
 # ----- fit, tare, calibrate -----------------------------------------------------------------
@@ -352,14 +353,21 @@ def _print_summary(s: dict[str, Any]) -> None:
 def _cmd_fit(args: argparse.Namespace) -> int:
     from bench.characterize import refit
 
-    summary = refit(
-        args.log, rig=args.rig, out=args.out, calib_root=args.calib_root, vehicle=args.vehicle
-    )
+    summary = refit(args.log, rig=args.rig, out=args.out, calib_root=args.calib_root,
+                    vehicle=args.vehicle, overwrite=args.overwrite)  # fmt: skip
     if args.json:
         print(json.dumps(summary))
     else:
         _print_summary(summary)
+    _say_wrote(args, summary)
     return 0
+
+
+def _say_wrote(args: argparse.Namespace, summary: dict[str, Any]) -> None:
+    if summary.get("calib_file"):
+        options.wrote(args, "calibration", summary["calib_file"])
+    for p in summary.get("plots", []):
+        options.wrote(args, "plot", p)
 
 
 def _cmd_tare(args: argparse.Namespace) -> int:

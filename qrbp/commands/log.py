@@ -64,6 +64,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--parquet", type=Path, metavar="DIR", help="one Parquet file per topic into DIR"
     )
+    options.overwrite_option(p)
     p.set_defaults(func=run_export)
 
     p = add("compare", "compare two logs: metrics table, overlay plot")
@@ -145,9 +146,17 @@ def run_plot(args: argparse.Namespace) -> int:
     from flight.log import read_log
     from flight.log.plots import plot
 
+    _check_plot(args)
     fig = plot(read_log(args.file), args.preset, args.out)
-    print(f"wrote {args.out} ({len(fig.panels)} panels, preset {args.preset})", file=sys.stderr)
+    options.wrote(args, f"plot ({len(fig.panels)} panels, preset {args.preset})", args.out)
     return 0
+
+
+def _check_plot(args: argparse.Namespace) -> None:
+    from flight.outputs import check_file
+
+    check_file(args.out, option="--out", what="plot", suffixes=(".png", ".html"),
+               overwrite=args.overwrite)  # fmt: skip
 
 
 def run_export(args: argparse.Namespace) -> int:
@@ -155,15 +164,17 @@ def run_export(args: argparse.Namespace) -> int:
 
     from flight.log import read_log
     from flight.log.export import export_tables
+    from flight.outputs import check_folder
 
     out_dir: Path = args.csv or args.parquet
     kind = "csv" if args.csv else "parquet"
+    check_folder(out_dir, option=f"--{kind}", what="export folder", overwrite=args.overwrite)
 
     def bar(items: list[Any]) -> Any:
         return tqdm(items, desc="export", unit="table", file=sys.stderr, disable=None)
 
     written = export_tables(read_log(args.file), out_dir, kind, bar)
-    print(f"wrote {written} {kind} files to {out_dir}", file=sys.stderr)
+    options.wrote(args, f"{written} {kind} files", out_dir)
     return 0
 
 
@@ -176,6 +187,8 @@ def run_compare(args: argparse.Namespace) -> int:
     from flight.log import read_log
     from flight.log.compare import compare, overlay_figure
 
+    if args.out is not None:
+        _check_plot(args)
     a, b = read_log(args.a), read_log(args.b)
     result = compare(a, b)
     if args.out is not None:
@@ -183,6 +196,7 @@ def run_compare(args: argparse.Namespace) -> int:
 
         write_figure(overlay_figure(a, b), args.out)
         result["plot"] = str(args.out)
+        options.wrote(args, "plot", args.out)
     if args.json:
         _print_json(result)
         return 0

@@ -105,6 +105,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--out", type=Path, default=None, help="write the flown trajectory (laboratory .json)"
     )
+    options.overwrite_option(p)
     p.set_defaults(func=run_explore)
 
 
@@ -219,6 +220,11 @@ def run_explore(args: argparse.Namespace) -> int:
         raise ConfigError(
             f"--target {args.target} / --max-goals {args.max_goals}: expected (0, 1] and >= 1"
         )
+    if args.out is not None:
+        from flight.outputs import check_file
+
+        check_file(args.out, option="--out", what="trajectory", suffixes=(".json",),
+                   overwrite=args.overwrite)  # fmt: skip
     start = np.asarray(args.start, float) if args.start is not None else None
     res = explore(
         truth, args.behaviour, start_m=start, target=args.target, max_goals=args.max_goals
@@ -227,11 +233,13 @@ def run_explore(args: argparse.Namespace) -> int:
     doc["map"] = truth.name
     doc["behaviour"] = args.behaviour
     if args.out is not None and res.knots is not None and len(res.knots.t_s) > 1:
-        tmp = args.out.with_name(args.out.name + ".tmp")
-        tmp.write_text(json.dumps(lab_json(res.knots)))
-        os.replace(tmp, args.out)
+        from flight.atomic_write import atomic_write_text
+
+        atomic_write_text(args.out, json.dumps(lab_json(res.knots)))
         doc["out"] = str(args.out)
-    _emit(doc, args.json, [f"{k}: {v}" for k, v in doc.items()])
+    _emit(doc, args.json, [f"{k}: {v}" for k, v in doc.items() if k != "out"])
+    if "out" in doc:
+        options.wrote(args, "trajectory", args.out)
     return 0 if doc["status"] == "complete" else 1
 
 

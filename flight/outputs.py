@@ -136,7 +136,7 @@ def time_named(
 ) -> Path:
     """``folder/YYYY-mm-ddTHHMMSSZ-label.suffix`` (UTC), ``-2``, ``-3``... if taken."""
     stamp = time.strftime("%Y-%m-%dT%H%M%SZ", time.gmtime(now))
-    safe = _LABEL.sub("-", label).strip("-.") or "flight"
+    safe = _LABEL.sub("_", label).strip("_.-") or "flight"
     folder = Path(folder)
     path = folder / f"{stamp}-{safe}{suffix}"
     n = 2

@@ -36,6 +36,9 @@ from flight.errors import CalibrationError
 SCHEMA_VERSION = 1
 ATTACHMENT_NAME = "calibration.json"
 """Name of the calibration file's bytes among a flight log's attachments."""
+CURRENT_NAME = "CURRENT"
+"""In ``calib_data/<rig>/``: a one-line text file naming the rig's current calibration (the last
+one written; every earlier one stays beside it, never replaced: ``docs/outputs.md``)."""
 
 
 def default_calibration_path() -> Path:
@@ -255,7 +258,8 @@ def calibration_document(
 def write_calibration(
     document: Mapping[str, Any], out_root: Path, stamp: str | None = None
 ) -> Path:
-    """Write ``out_root/<rig>/<timestamp>.json`` atomically and return its path.
+    """Write ``out_root/<rig>/<timestamp>.json`` atomically and return its path; it becomes the
+    rig's current calibration (``out_root/<rig>/CURRENT``), the earlier ones stay.
 
     The document is validated first: every map it has must be one flight would accept. A partial
     stand run (e.g. thrust only) may write fewer than four maps; flight refuses such a file.
@@ -268,7 +272,18 @@ def write_calibration(
         path = path.with_name(f"{stamp}-{n}.json")
         n += 1
     atomic_write_text(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
+    atomic_write_text(path.parent / CURRENT_NAME, path.name + "\n")
     return path
+
+
+def current_calibration(rig_folder: Path) -> Path | None:
+    """The file ``rig_folder/CURRENT`` names (None when there is none, or it names no file)."""
+    try:
+        name = (Path(rig_folder) / CURRENT_NAME).read_text(encoding="utf-8").strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    path = Path(rig_folder) / name
+    return path if name and "/" not in name and path.is_file() else None
 
 
 # ---------------------------------------------------------------------------- catalogue

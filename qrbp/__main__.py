@@ -1,5 +1,3 @@
-import sys
+from qrbp.cli import entry
 
-from qrbp.cli import main
-
-sys.exit(main())
+entry()

@@ -13,10 +13,12 @@ effect (:func:`deprecated`). :data:`RETIRED` lists them; the CLI tests walk ever
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 SIM_URL = "sim:"
 """The ``--connect`` value naming the simulated vehicle (in-process, or the stand's simulation)."""
@@ -110,6 +112,11 @@ def _typed(action: argparse.Action, text: str, parser: argparse.ArgumentParser) 
     assert callable(action.type)
     try:
         return action.type(text)
+    except Refused as err:
+        shown = (
+            action.option_strings[0] if err.names_value else f"{action.option_strings[0]} {text}"
+        )
+        parser.error(f"{shown}: {err}")
     except (TypeError, ValueError, argparse.ArgumentTypeError) as err:
         parser.error(f"argument {action.option_strings[0]}: invalid value {text!r} ({err})")
 
@@ -167,6 +174,7 @@ def connection(
     connect = group.add_argument(
         "--connect",
         metavar="URL",
+        type=URL,
         default=default,
         help=help
         or "vehicle link: sim: (the simulated vehicle), udpin:HOST:PORT, udpout:HOST:PORT, "
@@ -198,7 +206,11 @@ def dds_link(parser: argparse.ArgumentParser) -> None:
         "--px4-version", choices=("1.15", "1.16"), default=None, help="PX4 message definitions"
     )
     group.add_argument(
-        "--dds-interface", default=None, metavar="IFACE", help="network interface (default lo)"
+        "--dds-interface",
+        type=Text(),
+        default=None,
+        metavar="IFACE",
+        help="network interface (default lo)",
     )
 
 
@@ -212,7 +224,7 @@ def is_sim(url: str | None) -> bool:
 def serve_links(parser: argparse.ArgumentParser, *, help: str) -> None:
     """``--connect URL`` repeatable: the links a simulated vehicle serves (``qrbp sim``)."""
     group = parser.add_argument_group("vehicle connection")
-    connect = group.add_argument("--connect", action="append", metavar="URL", help=help)
+    connect = group.add_argument("--connect", action="append", type=URL, metavar="URL", help=help)
     deprecated(group, "--url", connect)
 
 
@@ -228,9 +240,21 @@ def controller(
 ) -> None:
     """``--controller NAME`` and, where the command has them, ``--gain-set`` and ``--no-adaptation``."""
     group = parser.add_argument_group("controller")
-    group.add_argument("--controller", default=default, choices=choices, help=help)
+    group.add_argument(
+        "--controller",
+        default=default,
+        choices=choices,
+        type=None if choices else Text(),
+        help=help,
+    )
     if gain_set is not None:
-        group.add_argument("--gain-set", default=gain_set, metavar="NAME", help=gain_set_help)
+        group.add_argument(
+            "--gain-set",
+            default=gain_set,
+            type=Text(empty=True),
+            metavar="NAME",
+            help=gain_set_help,
+        )
     if adaptation:
         group.add_argument(
             "--no-adaptation",
@@ -244,7 +268,7 @@ def calibration(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("calibration")
     group.add_argument(
         "--calibration",
-        type=Path,
+        type=InputFile(_read_calibration, text=True),
         default=None,
         metavar="FILE",
         help="calibration JSON written by 'qrbp bench' (default: calib_data/default.json)",
@@ -259,7 +283,9 @@ def rate(
     tick_flag: bool = False,
 ) -> argparse.Action:
     """``--rate-hz HZ`` (was ``--rate``; ``tick_flag``: also the old ``--tick S``, a period)."""
-    action = parser.add_argument("--rate-hz", type=float, default=default, metavar="HZ", help=help)
+    action = parser.add_argument(
+        "--rate-hz", type=positive("Hz"), default=default, metavar="HZ", help=help
+    )
     deprecated(parser, "--rate", action)
     if tick_flag:
         deprecated(parser, "--tick", action, convert=_period_to_hz)
@@ -277,7 +303,7 @@ def _period_to_hz(text: str) -> float:
 
 
 def seed(parser: argparse.ArgumentParser | Any, *, help: str = "simulation seed") -> None:
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help=help)
+    parser.add_argument("--seed", type=SEED, default=0, metavar="N", help=help)
 
 
 def output(
@@ -287,12 +313,16 @@ def output(
     metavar: str = "PATH",
     required: bool = False,
     json_help: str = "print exactly one JSON object on stdout",
+    out_type: Check | None = None,
 ) -> None:
-    """``--out PATH`` (when ``out_help`` is given) and ``--json``."""
+    """``--out PATH`` (when ``out_help`` is given) and ``--json``. ``out_type``: what ``--out``
+    names (default: a folder for ``metavar="DIR"``, else a file of any name)."""
     group = parser.add_argument_group("output")
     if out_help is not None:
+        if out_type is None:
+            out_type = OutputDir() if metavar == "DIR" else OutputFile()
         group.add_argument(
-            "--out", type=Path, default=None, metavar=metavar, required=required, help=out_help
+            "--out", type=out_type, default=None, metavar=metavar, required=required, help=out_help
         )
     if json_help:
         group.add_argument("--json", action="store_true", help=json_help)
@@ -305,14 +335,20 @@ def stand(
     default: str | None = "free",
     help: str = "the simulated vehicle's stand",
 ) -> None:
-    parser.add_argument("--stand", choices=choices, default=default, help=help)
+    parser.add_argument(
+        "--stand",
+        choices=choices,
+        type=None if choices else Name(_stand_names),
+        default=default,
+        help=help,
+    )
 
 
 def sim_speed(parser: argparse.ArgumentParser | Any, *, retired_speed: bool = False) -> Any:
     """``--sim-speed X``: simulated time per real second (``qrbp sim`` spelt it ``--speed``)."""
     action = parser.add_argument(
         "--sim-speed",
-        type=float,
+        type=positive("x real time", hi=1000.0),
         default=1.0,
         metavar="X",
         help="simulated vehicle's speed, times real time",
@@ -328,26 +364,373 @@ def arm(parser: argparse.ArgumentParser, *, help: str) -> None:
 
 def realtime_priority(parser: argparse.ArgumentParser, *, help: str) -> None:
     parser.add_argument(
-        "--realtime-priority", type=fifo_priority, default=None, metavar="N", help=help
+        "--realtime-priority", type=FIFO_PRIORITY, default=None, metavar="N", help=help
     )
-
-
-def fifo_priority(text: str) -> int:
-    """argparse type: a SCHED_FIFO priority 1..99."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= 99:
-        raise argparse.ArgumentTypeError(f"expected an integer 1..99, got {text!r}")
-    return value
 
 
 def vehicle_file(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--vehicle",
-        type=Path,
+        type=InputFile(_read_vehicle, text=True),
         default=None,
         metavar="TOML",
         help="vehicle TOML for the rotor geometry (default: the thesis vehicle)",
     )
+
+
+# ----- typed values -------------------------------------------------------------------------------
+# Every option's ``type=`` is one of these checks (or the option has ``choices``, or takes no
+# value): the value is refused while parsing, before anything runs, with one line
+# ``qrbp CMD: error: --option VALUE: what was expected``. ``tests/cli/test_bad_values.py`` walks
+# every parser and feeds each check the bad values of its kind.
+
+
+class Refused(argparse.ArgumentTypeError):
+    """A value refused by a check. ``names_value``: the message already names the value (a
+    file's loader names the file), so the option is printed without it."""
+
+    def __init__(self, message: str, *, names_value: bool = False) -> None:
+        super().__init__(message)
+        self.names_value = names_value
+
+
+class Check:
+    """An argparse ``type=``: ``check(text)`` returns the value or raises :class:`Refused`.
+
+    ``kind`` says which bad values apply (``tests/cli/test_bad_values.py``): ``number``,
+    ``integer``, ``port``, ``numbers``, ``file``, ``output-file``, ``output-dir``, ``text``.
+    """
+
+    kind = "text"
+
+    def __call__(self, text: str) -> Any:
+        raise NotImplementedError
+
+    def __repr__(self) -> str:  # argparse names the type in some messages
+        return type(self).__name__.lower()
+
+
+def _bound(value: float, integer: bool) -> str:
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return str(int(value)) if integer else f"{value:g}"
+
+
+class Number(Check):
+    """A finite number in a range: ``[lo, hi]``, or open ends with ``lo_open`` / ``hi_open``."""
+
+    def __init__(
+        self,
+        lo: float = -math.inf,
+        hi: float = math.inf,
+        *,
+        integer: bool = False,
+        lo_open: bool = False,
+        hi_open: bool = False,
+        unit: str = "",
+    ) -> None:
+        self.lo, self.hi, self.integer = lo, hi, integer
+        self.lo_open, self.hi_open, self.unit = lo_open, hi_open, unit
+        self.kind = "integer" if integer else "number"
+
+    def expected(self) -> str:
+        what = "an integer" if self.integer else "a finite number"
+        lo, hi = _bound(self.lo, self.integer), _bound(self.hi, self.integer)
+        unit = f" {self.unit}" if self.unit else ""
+        if math.isinf(self.lo) and math.isinf(self.hi):
+            return what
+        if math.isinf(self.hi):
+            return f"{what} {'>' if self.lo_open else '>='} {lo}{unit}"
+        if math.isinf(self.lo):
+            return f"{what} {'<' if self.hi_open else '<='} {hi}{unit}"
+        if self.integer:
+            return f"an integer {lo}..{hi}{unit}"
+        left, right = "(" if self.lo_open else "[", ")" if self.hi_open else "]"
+        return f"{what} in {left}{lo}, {hi}{right}{unit}"
+
+    def parse(self, text: str) -> float:
+        try:
+            value = int(text.strip()) if self.integer else float(text)
+        except (ValueError, OverflowError):
+            raise Refused(f"expected {self.expected()}") from None
+        if not math.isfinite(value):
+            raise Refused(f"expected {self.expected()}")
+        below = value <= self.lo if self.lo_open else value < self.lo
+        above = value >= self.hi if self.hi_open else value > self.hi
+        if below or above:
+            raise Refused(f"expected {self.expected()}")
+        return value
+
+    def __call__(self, text: str) -> float:
+        return self.parse(text)
+
+
+def positive(unit: str = "", hi: float = math.inf) -> Number:
+    """A finite number > 0 (a time, a rate, a scale)."""
+    return Number(0.0, hi, lo_open=True, unit=unit)
+
+
+def count(lo: int = 1, hi: int = 1_000_000) -> Number:
+    """An integer in ``lo..hi``."""
+    return Number(lo, hi, integer=True)
+
+
+SEED = Number(0, 2**32 - 1, integer=True)
+"""A random seed: numpy's ``SeedSequence`` takes 0..2**32-1."""
+FIFO_PRIORITY = Number(1, 99, integer=True)
+"""A SCHED_FIFO priority (``--realtime-priority``)."""
+
+
+class Numbers(Check):
+    """A comma-separated list of finite numbers, each checked by ``each``; ``n``: exactly n of
+    them. Returns the text unchanged (the command splits it) unless ``parsed``."""
+
+    kind = "numbers"
+
+    def __init__(self, each: Number, *, n: int | None = None, parsed: bool = False) -> None:
+        self.each, self.n, self.parsed = each, n, parsed
+
+    def __call__(self, text: str) -> Any:
+        parts = [p.strip() for p in text.split(",")]
+        if parts == [""] or (self.n is not None and len(parts) != self.n) or "" in parts:
+            many = f"{self.n} " if self.n is not None else ""
+            raise Refused(f"expected {many}comma-separated numbers, each {self.each.expected()}")
+        values = []
+        for part in parts:
+            try:
+                values.append(self.each.parse(part))
+            except Refused:
+                raise Refused(f"{part!r} in the list: expected {self.each.expected()}") from None
+        return tuple(values) if self.parsed else text
+
+
+class Port(Check):
+    """A TCP/UDP port 1..65535 (``zero``: 0 = any free port), free on 127.0.0.1 when ``free``."""
+
+    kind = "port"
+
+    def __init__(self, *, zero: bool = True, free: bool = True) -> None:
+        self.zero, self.free = zero, free
+
+    def __call__(self, text: str) -> int:
+        lo = 0 if self.zero else 1
+        try:
+            port = int(text.strip())
+        except ValueError:
+            port = -1
+        if not lo <= port <= 65535:
+            raise Refused("expected 1..65535" + (" (or 0: any free port)" if self.zero else ""))
+        if port and self.free:
+            port_is_free(port)
+        return port
+
+
+def port_is_free(port: int, host: str = "127.0.0.1") -> None:
+    """Refuse a port something already listens on (SO_REUSEADDR: a closed run's TIME_WAIT is
+    not "in use")."""
+    import socket
+
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, port))
+        except OSError as err:
+            raise Refused(
+                f"cannot serve on {host}:{port} ({err.strerror}); expected a free port"
+            ) from None
+
+
+class Text(Check):
+    """Free text: not empty, no control characters. ``check``: a function raising a
+    :class:`flight.errors.QrbpError` for a malformed value (a URL, a grid); the text is kept."""
+
+    def __init__(self, check: Any = None, *, empty: bool = False) -> None:
+        self.check, self.empty = check, empty
+
+    def __call__(self, text: str) -> str:
+        if not text.strip() and not self.empty:
+            raise Refused("expected a non-empty value")
+        if any(ord(c) < 32 for c in text):
+            raise Refused("expected printable text")
+        if self.check is not None and text.strip():
+            _run_loader(self.check, text)
+        return text
+
+
+class Name(Check):
+    """One of a list of names, read when the option is given (``names()``: the list), or, when
+    ``path_suffix`` is given, a path ending in it (checked by ``file``)."""
+
+    def __init__(self, names: Any, *, path_suffix: str | None = None, file: Check | None = None):
+        self.names, self.path_suffix, self.file = names, path_suffix, file
+
+    def __call__(self, text: str) -> Any:
+        if self.path_suffix is not None and (
+            text.endswith(self.path_suffix) or "/" in text or Path(text).exists()
+        ):
+            return self.file(text) if self.file is not None else text
+        names = list(self.names())
+        if text not in names:
+            also = f", or a {self.path_suffix} file" if self.path_suffix else ""
+            raise Refused(f"expected one of {', '.join(names)}{also}")
+        return text
+
+
+def _run_loader(loader: Any, value: Any) -> Any:
+    """``loader(value)``; a user error it raises (naming the file and field) is the refusal."""
+    from flight.errors import QrbpError
+
+    try:
+        return loader(value)
+    except QrbpError as err:
+        raise Refused(str(err), names_value=True) from None
+    except UnicodeDecodeError as err:
+        raise Refused(f"not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise Refused(f"cannot read ({err.strerror})") from None
+
+
+class InputFile(Check):
+    """An existing, readable file (``folder``: or a folder), UTF-8 text when ``text``, whose
+    content ``loader(path)`` accepts (the one reader of that kind of file, which raises a
+    one-line error naming the file and field). Returns a Path."""
+
+    kind = "file"
+
+    def __init__(
+        self,
+        loader: Any = None,
+        *,
+        text: bool = False,
+        folder: bool = False,
+        suffixes: Sequence[str] = (),
+    ) -> None:
+        self.loader, self.text, self.folder, self.suffixes = loader, text, folder, tuple(suffixes)
+
+    def __call__(self, text: str) -> Path:
+        if not text.strip():
+            raise Refused("expected a file name")
+        path = Path(text)
+        if self.suffixes and path.suffix.lower() not in self.suffixes:
+            raise Refused(f"expected a {' or '.join(self.suffixes)} file")
+        if not path.exists():
+            raise Refused("no such file")
+        if path.is_dir():
+            if not self.folder:
+                raise Refused("is a folder; expected a file")
+        elif not path.is_file():
+            raise Refused("not a regular file")
+        else:
+            try:
+                with path.open("rb") as fh:
+                    head = fh.read()
+            except OSError as err:
+                raise Refused(f"cannot read ({err.strerror})") from None
+            if self.text:
+                try:
+                    head.decode("utf-8")
+                except UnicodeDecodeError as err:
+                    raise Refused(f"not a UTF-8 text file (byte {err.start})") from None
+        if self.loader is not None:
+            _run_loader(self.loader, path)
+        return path
+
+
+def _writable_folder(folder: Path) -> None:
+    if not folder.is_dir():
+        raise Refused(f"{folder} is not a folder" if folder.exists() else f"no folder {folder}")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise Refused(f"folder {folder} is not writable")
+
+
+class OutputFile(Check):
+    """A file to write: its folder exists and is writable, it is not a folder or a device, and
+    its name ends in one of ``suffixes`` (the format written). Returns a Path."""
+
+    kind = "output-file"
+
+    def __init__(self, suffixes: Sequence[str] = ()) -> None:
+        self.suffixes = tuple(suffixes)
+
+    def __call__(self, text: str) -> Path:
+        if not text.strip():
+            raise Refused("expected a file name")
+        path = Path(text)
+        if self.suffixes and path.suffix.lower() not in self.suffixes:
+            raise Refused(f"expected a {' or '.join(self.suffixes)} file name")
+        if path.is_dir():
+            raise Refused("is a folder; expected a file name")
+        if path.exists() and not path.is_file():
+            raise Refused("not a regular file; expected a file name")
+        _writable_folder(path.parent)
+        return path
+
+
+class OutputDir(Check):
+    """A folder to write into: an existing writable folder, or a new one whose nearest existing
+    parent is a writable folder. Returns a Path."""
+
+    kind = "output-dir"
+
+    def __call__(self, text: str) -> Path:
+        if not text.strip():
+            raise Refused("expected a folder name")
+        path = Path(text)
+        if path.exists():
+            if not path.is_dir():
+                raise Refused("exists and is not a folder; expected a folder")
+            _writable_folder(path)
+            return path
+        parent = path.absolute().parent
+        while not parent.exists():
+            parent = parent.parent
+        _writable_folder(parent)
+        return path
+
+
+class Parser(argparse.ArgumentParser):
+    """The ``qrbp`` parsers: a refused value is one line naming the option, the value and what
+    was expected (no usage block), exit 2."""
+
+    def _get_value(self, action: argparse.Action, arg_string: str) -> Any:
+        if not isinstance(action.type, Check):
+            return super()._get_value(action, arg_string)
+        try:
+            return action.type(arg_string)
+        except Refused as err:
+            name = action.option_strings[0] if action.option_strings else str(action.metavar
+                                                                                or action.dest)  # fmt: skip
+            value = arg_string if arg_string.strip() and " " not in arg_string else repr(arg_string)
+            shown = name if err.names_value else f"{name} {value}"
+            raise argparse.ArgumentError(None, f"{shown}: {err}") from None
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+URL = Text(lambda text: _parse_url(text))
+"""A vehicle link URL (``flight.link.urls.parse_url`` says what is malformed)."""
+
+
+def _parse_url(text: str) -> Any:
+    from flight.link.urls import parse_url
+
+    return parse_url(text)
+
+
+def _read_calibration(path: Path) -> Any:
+    from flight.control.calibration_file import read_calibration_file
+
+    return read_calibration_file(path)
+
+
+def _read_vehicle(path: Path) -> Any:
+    from flight.model.params import load_vehicle
+
+    return load_vehicle(path)
+
+
+def _stand_names() -> Sequence[str]:
+    from flight.sim.stands import STANDS
+
+    return tuple(STANDS)

@@ -179,7 +179,7 @@ def test_a_retired_spelling_refuses_a_bad_value_as_the_new_one_does(
         with pytest.raises(SystemExit) as exc:
             parse("qrbp fly", argv)
         assert exc.value.code == 2
-        assert "invalid" in capsys.readouterr().err
+        assert "--rate-hz fast: expected a finite number > 0 Hz" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
         parse("qrbp bench thrust", ["--tick", "0"])
     assert exc.value.code == 2

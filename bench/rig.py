@@ -16,6 +16,7 @@ Inconsistent rigs are refused with :class:`flight.errors.ConfigError` naming the
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -219,6 +220,10 @@ def load_rig(name_or_path: str | Path = "sim-4cell") -> Rig:
         )
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a UTF-8 text file (byte {err.start})") from err
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read rig file ({err.strerror})") from err
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML: {err}") from err
     return parse_rig(raw, str(path))
@@ -243,6 +248,10 @@ class _Table:
         value = self._get(key, _REQUIRED if default is None else default)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{self.source}: {self.where}.{key} = {value!r}: expected a number")
+        if not math.isfinite(value):
+            raise ConfigError(
+                f"{self.source}: {self.where}.{key} = {value!r}: expected a finite number"
+            )
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             raise ConfigError(
                 f"{self.source}: {self.where}.{key} = {value!r}: expected a value in "

@@ -191,6 +191,23 @@ def start_cli_cells(server: Any, can_url: str, seed: int = 0) -> Callable[[], No
     from bench.rig import load_rig
     from flight.errors import ConfigError
 
+    host, port_n, rig_name = parse_cell_server_url(can_url)
+    try:
+        cells = StandServer(server, load_rig(rig_name), host, port_n, seed)
+    except OSError as err:
+        raise ConfigError(
+            f"--can {can_url}: cannot serve on {host}:{port_n} ({err.strerror}); "
+            "expected a free port (or 0: any free port)"
+        ) from err
+    print(f"qrbp sim: load cells of rig {rig_name} at {cells.url}", file=sys.stderr, flush=True)
+    return cells.close
+
+
+def parse_cell_server_url(can_url: str) -> tuple[str, int, str]:
+    """``socketcand:HOST:PORT[?rig=NAME]`` -> ``(host, port, rig name)`` (one-line
+    ConfigError naming the URL otherwise)."""
+    from flight.errors import ConfigError
+
     spec, _, query = can_url.partition("?")
     rig_name = "sim-4cell"
     for part in filter(None, query.split("&")):
@@ -209,6 +226,6 @@ def start_cli_cells(server: Any, can_url: str, seed: int = 0) -> Callable[[], No
         port_n = int(port)
     except ValueError as err:
         raise ConfigError(f"--can {can_url}: expected socketcand:HOST:PORT") from err
-    cells = StandServer(server, load_rig(rig_name), host or "127.0.0.1", port_n, seed)
-    print(f"qrbp sim: load cells of rig {rig_name} at {cells.url}", file=sys.stderr, flush=True)
-    return cells.close
+    if not 0 <= port_n <= 65535:
+        raise ConfigError(f"--can {can_url}: port {port_n}: expected 0..65535")
+    return host or "127.0.0.1", port_n, rig_name

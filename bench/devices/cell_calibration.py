@@ -74,16 +74,41 @@ def save_cell_calibration(cal: CellCalibration, path: Path) -> Path:
     return atomic_write_text(path, json.dumps(doc, indent=2) + "\n")
 
 
+def read_cell_calibration(path: Path) -> tuple[str, float, int]:
+    """``(cell, newton_per_count, zero_counts)`` of one cell's calibration file; a one-line
+    :class:`CalibrationError` naming the file and the field otherwise."""
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except UnicodeDecodeError as err:
+        raise CalibrationError(f"{path}: not a UTF-8 text file (byte {err.start})") from err
+    except OSError as err:
+        raise CalibrationError(f"{path}: cannot read ({err.strerror})") from err
+    except ValueError as err:
+        raise CalibrationError(f"{path}: not valid JSON: {err}") from err
+    if not isinstance(doc, dict):
+        raise CalibrationError(f"{path}: not a load-cell calibration (expected a JSON object)")
+    for field in ("cell", "newton_per_count", "zero_counts"):
+        if field not in doc:
+            raise CalibrationError(f"{path}: missing field {field}")
+    name, npc, zero = doc["cell"], doc["newton_per_count"], doc["zero_counts"]
+    if not isinstance(name, str) or not name:
+        raise CalibrationError(f"{path}: cell = {name!r}: expected a cell name")
+    if isinstance(npc, bool) or not isinstance(npc, int | float) or not np.isfinite(npc) or not npc:
+        raise CalibrationError(
+            f"{path}: newton_per_count = {npc!r}: expected a finite non-zero number"
+        )
+    if isinstance(zero, float) and zero.is_integer():
+        zero = int(zero)
+    if isinstance(zero, bool) or not isinstance(zero, int):
+        raise CalibrationError(f"{path}: zero_counts = {zero!r}: expected an integer")
+    return name, float(npc), zero
+
+
 def apply_cell_calibrations(rig: Rig, files: list[Path]) -> Rig:
     """The rig with the calibrations of ``files`` (one JSON per cell) applied."""
     by_name = {c.name: c for c in rig.cells}
     for f in files:
-        try:
-            doc = json.loads(Path(f).read_text(encoding="utf-8"))
-            name = doc["cell"]
-            npc, zero = float(doc["newton_per_count"]), int(doc["zero_counts"])
-        except (OSError, KeyError, TypeError, ValueError) as err:
-            raise CalibrationError(f"{f}: not a load-cell calibration: {err}") from err
+        name, npc, zero = read_cell_calibration(f)
         if name not in by_name:
             raise CalibrationError(f"{f}: cell {name!r} is not in rig {rig.name}")
         by_name[name] = replace(by_name[name], newton_per_count=npc, zero_counts=zero)

@@ -455,6 +455,8 @@ def load_vehicle(path: str | Path | None = None) -> VehicleParams:
     p = Path(path) if path is not None else DEFAULT_PATH
     try:
         text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{p}: not a UTF-8 text file (byte {err.start})") from err
     except OSError as err:
         raise ConfigError(f"{p}: cannot read vehicle file: {err.strerror}") from err
     try:

@@ -83,7 +83,9 @@ class ParamStore:
 
     def _load(self, path: Path) -> None:
         try:
-            data = json.loads(path.read_text())
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as err:
+            raise ConfigError(f"{path}: not a UTF-8 text file (byte {err.start})") from err
         except (OSError, json.JSONDecodeError) as err:
             raise ConfigError(f"{path}: cannot read parameters ({err})") from err
         if not isinstance(data, dict):
@@ -94,6 +96,8 @@ class ParamStore:
                 raise ConfigError(f"{path}: unknown parameter {name!r}")
             if not isinstance(value, int | float) or isinstance(value, bool):
                 raise ConfigError(f"{path}: parameter {name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ConfigError(f"{path}: parameter {name} must be finite, got {value!r}")
             if spec.is_int and int(value) != value:
                 raise ConfigError(f"{path}: parameter {name} is INT32, got {value!r}")
             self._values[name] = int(value) if spec.is_int else float(value)

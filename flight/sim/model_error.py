@@ -155,8 +155,11 @@ def parse_rotor_factor(option: str, text: str) -> tuple[int, float]:
         i, f = int(index), float(factor)
     except ValueError:
         sep = ""
-    if not sep:
-        raise ConfigError(f"{option} {text!r}: expected ROTOR=FACTOR, e.g. 1=0.7")
+    if not sep or not 1 <= i <= 4 or not (math.isfinite(f) and f >= 0):
+        raise ConfigError(
+            f"{option} {text!r}: expected ROTOR=FACTOR, rotor 1-4 and a finite factor >= 0, "
+            "e.g. 1=0.7"
+        )
     return i, f
 
 

@@ -70,9 +70,11 @@ def register(parser: argparse.ArgumentParser) -> None:
     options.output(p)
     p.set_defaults(func=_cmd_dry_run)
     p = add("fit", "refit the maps from a run log (.mcap) or journal (.jsonl)")
-    p.add_argument("log", type=Path, help="run.mcap or journal.jsonl of a stand run")
-    p.add_argument("--rig", default=None, help="rig name for the calibration file (default: the log's)")  # fmt: skip
-    p.add_argument("--calib-root", type=Path, default=Path("calib_data"),
+    p.add_argument("log", type=options.InputFile(suffixes=(".mcap", ".jsonl")),
+                   help="run.mcap or journal.jsonl of a stand run")  # fmt: skip
+    p.add_argument("--rig", type=RIG, default=None,
+                   help="rig name for the calibration file (default: the log's)")  # fmt: skip
+    p.add_argument("--calib-root", type=options.OutputDir(), default=Path("calib_data"),
                    help="where calibration files go")  # fmt: skip
     options.vehicle_file(p)
     options.output(p, out_help="folder for plots (default: the log's)", metavar="DIR")
@@ -83,13 +85,17 @@ def register(parser: argparse.ArgumentParser) -> None:
     ):
         p = add(name, helptext)
         if name == "calibrate":
-            p.add_argument("cell", help="cell name from the rig, e.g. r1-thrust")
-            p.add_argument("--masses", required=True, help="known masses in kg, e.g. 0,0.2,0.5")
-        p.add_argument("--rig", default="sim-4cell", help="rig name (bench/rigs) or TOML path")
-        can = p.add_argument("--can", default=None, metavar="CHANNEL",
+            p.add_argument(
+                "cell", type=options.Text(), help="cell name from the rig, e.g. r1-thrust"
+            )
+            p.add_argument("--masses", type=options.Numbers(options.Number(0.0, 1000.0, unit="kg")),
+                           required=True, help="known masses in kg, e.g. 0,0.2,0.5")  # fmt: skip
+        p.add_argument("--rig", type=RIG, default="sim-4cell",
+                       help="rig name (bench/rigs) or TOML path")  # fmt: skip
+        can = p.add_argument("--can", type=options.Text(), default=None, metavar="CHANNEL",
                              help="CAN channel, sim: for simulated cells (default: the rig's)")  # fmt: skip
         options.deprecated(p, "--sim", can, fixed="sim:", replacement="--can sim:")
-        p.add_argument("--duration", type=float, default=2.0, metavar="S",
+        p.add_argument("--duration", type=options.positive("s", hi=600.0), default=2.0, metavar="S",
                        help="averaging time per reading, s")  # fmt: skip
         options.output(p, out_help="folder of the cell files (default: calib_data/RIG/cells)",
                        metavar="DIR")  # fmt: skip
@@ -128,17 +134,20 @@ def _fail(msg: str) -> int:
 
 def _plan_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("plan")
-    g.add_argument("--rig", default="sim-4cell", help="rig name (bench/rigs) or TOML path")
-    g.add_argument("--settle", type=float, default=None, metavar="S",
+    g.add_argument("--rig", type=RIG, default="sim-4cell",
+                   help="rig name (bench/rigs) or TOML path")  # fmt: skip
+    g.add_argument("--settle", type=options.positive("s", hi=3600.0), default=None, metavar="S",
                    help="settle time per point, s (default: the rig's)")  # fmt: skip
-    g.add_argument("--average", type=float, default=None, metavar="S",
+    g.add_argument("--average", type=options.positive("s", hi=3600.0), default=None, metavar="S",
                    help="averaging time per point, s (default: the rig's)")  # fmt: skip
-    g.add_argument("--directions", default="up,down", help="sweep directions: up,down | up | down")
-    g.add_argument("--thrust-u1", default=None, metavar="LIST",
+    g.add_argument("--directions", type=options.Text(), default="up,down",
+                   help="sweep directions: up,down | up | down")  # fmt: skip
+    g.add_argument("--thrust-u1", type=U1_LIST, default=None, metavar="LIST",
                    help="U1 grid of Alg. 4.2.1, e.g. 0.1,0.5,0.9 (default: the thesis's)")  # fmt: skip
     for opt, what in (("moment-u1", "U1 values of Alg. 4.2.2-4.2.4"), ("u2", "U2 grid (Alg. 4.2.2)"),
                       ("u3", "U3 grid (Alg. 4.2.3)"), ("u4", "U4 grid (Alg. 4.2.4)")):  # fmt: skip
-        g.add_argument(f"--{opt}", default=None, metavar="LIST", help=f"{what} (default: the thesis's)")  # fmt: skip
+        g.add_argument(f"--{opt}", type=U1_LIST if opt == "moment-u1" else U_LIST, default=None,
+                       metavar="LIST", help=f"{what} (default: the thesis's)")  # fmt: skip
 
 
 def _run_args(p: argparse.ArgumentParser) -> None:
@@ -153,14 +162,15 @@ def _run_args(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--fast", action="store_true",
                    help="with --connect sim:, the same plans without waiting (simulated time, lockstep)")  # fmt: skip
-    p.add_argument("--can", default=None, metavar="CHANNEL",
+    p.add_argument("--can", type=options.Text(), default=None, metavar="CHANNEL",
                    help="CAN channel of the cells (default: the rig's can.channel)")  # fmt: skip
     options.arm(p, help="consent to arm: the props will spin")
     options.output(p, out_help="run folder (default: runs/bench-RIG-TIME)", metavar="DIR")
-    p.add_argument("--calib-root", type=Path, default=None, metavar="DIR",
+    p.add_argument("--calib-root", type=options.OutputDir(), default=None, metavar="DIR",
                    help="where calibration files go (default: OUT/calib_data with --out, else calib_data)")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue the run journaled in --out")
-    p.add_argument("--cells", type=Path, nargs="*", default=[], metavar="FILE",
+    p.add_argument("--cells", type=options.InputFile(_read_cell, text=True), nargs="*", default=[],
+                   metavar="FILE",
                    help="cell calibration JSONs")  # fmt: skip
     options.vehicle_file(p)
     options.seed(p)
@@ -168,6 +178,24 @@ def _run_args(p: argparse.ArgumentParser) -> None:
                  help="runner tick rate, Hz (default: 100; 20 in simulated time with --fast)")  # fmt: skip
     p.add_argument("--lever", action="store_true", help="simulated cells with lever friction")
     p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+
+
+def _load_rig(name_or_path: str) -> Any:
+    from bench.rig import load_rig
+
+    return load_rig(name_or_path)
+
+
+def _read_cell(path: Path) -> Any:
+    from bench.devices.cell_calibration import read_cell_calibration
+
+    return read_cell_calibration(path)
+
+
+RIG = options.Text(_load_rig, kind="file")
+"""A rig: a name in bench/rigs or a TOML file, loaded (and so checked) when given."""
+U1_LIST = options.Numbers(options.Number(0.0, 1.0))
+U_LIST = options.Numbers(options.Number(-1.0, 1.0))
 
 
 def _floats(text: str | None, what: str) -> tuple[float, ...] | None:

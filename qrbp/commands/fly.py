@@ -49,17 +49,26 @@ def register(parser: argparse.ArgumentParser) -> None:
     options.connection(parser)
     options.dds_link(parser)
     parser.add_argument(
-        "--connect-timeout", type=float, default=10.0, metavar="S", help="link timeout, s"
+        "--connect-timeout",
+        type=options.positive("s", hi=3600.0),
+        default=10.0,
+        metavar="S",
+        help="link timeout, s",
     )
     src = parser.add_argument_group("trajectory").add_mutually_exclusive_group()
     src.add_argument(
         "--profile",
+        type=options.Name(profile_names),
         default=None,
         metavar="NAME",
         help=f"built-in profile (default: hover; one of {', '.join(profile_names())})",
     )
     src.add_argument(
-        "--trajectory", type=Path, default=None, metavar="FILE", help="CSV/.plan/JSON trajectory"
+        "--trajectory",
+        type=options.InputFile(options.read_trajectory, text=True),
+        default=None,
+        metavar="FILE",
+        help="CSV/.plan/JSON trajectory",
     )
     options.controller(
         parser,
@@ -84,7 +93,8 @@ def register(parser: argparse.ArgumentParser) -> None:
         "keeps tick lateness low on a busy computer",
     )
     options.output(parser, out_help="flight log", metavar="FILE.mcap",
-                   json_help="print one JSON summary on stdout")  # fmt: skip
+                   json_help="print one JSON summary on stdout",
+                   out_type=options.OutputFile((".mcap",)))  # fmt: skip
     parser.set_defaults(func=run)
 
 

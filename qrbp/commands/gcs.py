@@ -29,22 +29,28 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
     server = parser.add_argument_group("web server")
-    server.add_argument("--host", default="127.0.0.1", help="bind address (others need --token)")
+    server.add_argument(
+        "--host",
+        type=options.Text(),
+        default="127.0.0.1",
+        help="bind address (others need --token)",
+    )
     server.add_argument(
         "--port",
-        type=int,
+        type=options.Port(),
         default=None,
         help="HTTP port, 1..65535, refused when busy; 0: any free port; default 8080, or the next "
         "free one when 8080 is busy (the URL printed says which)",
     )
     server.add_argument(
         "--token",
+        type=options.Text(),
         default=None,
         help="access token every browser must enter (required off loopback)",
     )
     server.add_argument(
         "--exit-after",
-        type=float,
+        type=options.positive("s"),
         default=None,
         metavar="S",
         help="stop after S seconds (smoke tests)",
@@ -63,7 +69,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     options.sim_speed(parser)
     parser.add_argument(
         "--record-dir",
-        type=Path,
+        type=options.OutputDir(),
         default=Path("flights"),
         help="where flight logs go",
     )

@@ -30,8 +30,16 @@ def register(parser: argparse.ArgumentParser) -> None:
         formatter_class=options.HelpFormatter,
         epilog=EPILOG,
     )
-    check.add_argument("url", metavar="URL", help="dds:DOMAIN[?ns=..&px4=..&iface=..]")
-    check.add_argument("--duration", type=float, default=3.0, metavar="S", help="watch S seconds")
+    check.add_argument(
+        "url", type=options.URL, metavar="URL", help="dds:DOMAIN[?ns=..&px4=..&iface=..]"
+    )
+    check.add_argument(
+        "--duration",
+        type=options.Number(0.2, 600.0, unit="s"),
+        default=3.0,
+        metavar="S",
+        help="watch S seconds",
+    )
     check.add_argument("--json", action="store_true", help="print the report as JSON")
     check.set_defaults(func=run)
 

@@ -30,6 +30,17 @@ recorder) is read up to its last complete chunk; 'info' says how much was recove
 """
 
 
+def _detect(path: Path) -> str:
+    from flight.log.reader import detect_format
+
+    return detect_format(path)
+
+
+LOG = options.InputFile(_detect, folder=True)
+"""A log file or a laboratory flight folder, recognized from its content when given."""
+FIGURE = options.OutputFile((".png", ".html"))
+
+
 def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``info``/``plot``/``export``/``compare`` sub-commands."""
     parser.formatter_class = options.HelpFormatter
@@ -43,33 +54,38 @@ def register(parser: argparse.ArgumentParser) -> None:
 
     log_help = "MCAP, PX4 ULog, or laboratory log (file or flight folder)"
     p = add("info", "summary of a log")
-    p.add_argument("file", type=Path, help=log_help)
+    p.add_argument("file", type=LOG, help=log_help)
     p.add_argument("--scan", action="store_true",
                    help="read every message even if the file has the recorder's index")  # fmt: skip
     options.output(p)
     p.set_defaults(func=run_info)
 
     p = add("plot", "plot a preset to PNG or HTML")
-    p.add_argument("file", type=Path, help=log_help)
+    p.add_argument("file", type=LOG, help=log_help)
     p.add_argument("--preset", choices=("flight", "bench", "attitude"), default="flight",
                    help="which panels")  # fmt: skip
     options.output(p, out_help="output .png (matplotlib) or .html (plotly)", metavar="FILE",
-                   required=True, json_help="")  # fmt: skip
+                   required=True, json_help="", out_type=FIGURE)  # fmt: skip
     p.set_defaults(func=run_plot)
 
     p = add("export", "write every topic (and the normalized states) as CSV or Parquet")
-    p.add_argument("file", type=Path, help=log_help)
+    p.add_argument("file", type=LOG, help=log_help)
     group = p.add_mutually_exclusive_group(required=True)
-    group.add_argument("--csv", type=Path, metavar="DIR", help="one CSV per topic into DIR")
     group.add_argument(
-        "--parquet", type=Path, metavar="DIR", help="one Parquet file per topic into DIR"
+        "--csv", type=options.OutputDir(), metavar="DIR", help="one CSV per topic into DIR"
+    )
+    group.add_argument(
+        "--parquet",
+        type=options.OutputDir(),
+        metavar="DIR",
+        help="one Parquet file per topic into DIR",
     )
     p.set_defaults(func=run_export)
 
     p = add("compare", "compare two logs: metrics table, overlay plot")
-    p.add_argument("a", type=Path, help="first log (drawn black)")
-    p.add_argument("b", type=Path, help="second log (drawn blue)")
-    options.output(p, out_help="overlay plot .png or .html", metavar="FILE")
+    p.add_argument("a", type=LOG, help="first log (drawn black)")
+    p.add_argument("b", type=LOG, help="second log (drawn blue)")
+    options.output(p, out_help="overlay plot .png or .html", metavar="FILE", out_type=FIGURE)
     p.set_defaults(func=run_compare)
 
 

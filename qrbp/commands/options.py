@@ -544,8 +544,8 @@ class Text(Check):
     """Free text: not empty, no control characters. ``check``: a function raising a
     :class:`flight.errors.QrbpError` for a malformed value (a URL, a grid); the text is kept."""
 
-    def __init__(self, check: Any = None, *, empty: bool = False) -> None:
-        self.check, self.empty = check, empty
+    def __init__(self, check: Any = None, *, empty: bool = False, kind: str = "text") -> None:
+        self.check, self.empty, self.kind = check, empty, kind
 
     def __call__(self, text: str) -> str:
         if not text.strip() and not self.empty:
@@ -645,12 +645,13 @@ def _writable_folder(folder: Path) -> None:
 
 class OutputFile(Check):
     """A file to write: its folder exists and is writable, it is not a folder or a device, and
-    its name ends in one of ``suffixes`` (the format written). Returns a Path."""
+    its name ends in one of ``suffixes`` (the format written). ``existing``: the reader of a file
+    that is read first when it exists (a parameter file that persists). Returns a Path."""
 
     kind = "output-file"
 
-    def __init__(self, suffixes: Sequence[str] = ()) -> None:
-        self.suffixes = tuple(suffixes)
+    def __init__(self, suffixes: Sequence[str] = (), *, existing: Any = None) -> None:
+        self.suffixes, self.existing = tuple(suffixes), existing
 
     def __call__(self, text: str) -> Path:
         if not text.strip():
@@ -663,6 +664,8 @@ class OutputFile(Check):
         if path.exists() and not path.is_file():
             raise Refused("not a regular file; expected a file name")
         _writable_folder(path.parent)
+        if self.existing is not None and path.exists():
+            InputFile(self.existing, text=True)(text)
         return path
 
 
@@ -734,3 +737,9 @@ def _stand_names() -> Sequence[str]:
     from flight.sim.stands import STANDS
 
     return tuple(STANDS)
+
+
+def read_trajectory(path: Path) -> Any:
+    from flight.trajectory.files import load_trajectory
+
+    return load_trajectory(path)

@@ -47,8 +47,8 @@ def register(parser: argparse.ArgumentParser) -> None:
 
     def common(p: argparse.ArgumentParser, default_map: str | None) -> None:
         if default_map is not None:
-            p.add_argument("--map", default=default_map, help="map name or .npy file")
-        p.add_argument("--seed", type=int, default=0, help="map seed")
+            p.add_argument("--map", type=MAP, default=default_map, help="map name or .npy file")
+        p.add_argument("--seed", type=options.SEED, default=0, help="map seed")
         p.add_argument("--json", action="store_true", help="print exactly one JSON object")
 
     def behaviour(p: argparse.ArgumentParser) -> None:
@@ -62,20 +62,23 @@ def register(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("bench-octree", help="time Alg. 2.2.1 over the mu1..mu4 grid", epilog=EPILOG,
                        formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, None)
-    p.add_argument("--maps", type=int, default=3, help="random maps of 10..30 %% fill")
-    p.add_argument("--repeats", type=int, default=3, help="timed runs per parameter set")
+    p.add_argument("--maps", type=options.count(1, 1000), default=3,
+                   help="random maps of 10..30 %% fill")  # fmt: skip
+    p.add_argument("--repeats", type=options.count(1, 1000), default=3,
+                   help="timed runs per parameter set")  # fmt: skip
     p.set_defaults(func=run_octree)
 
     p = sub.add_parser("bench-paths", help="time A* and LPA* as obstacles fall on the path", epilog=EPILOG,
                        formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, "random30")
     behaviour(p)
-    p.add_argument("--repeats", type=int, default=3, help="maps (seeds) to run")
-    p.add_argument("--obstacles", type=int, default=12, help="obstacles added one by one")
-    p.add_argument("--start", type=_voxel, default=None, metavar="I,J,K", help="start voxel")
+    p.add_argument("--repeats", type=options.count(1, 1000), default=3, help="maps (seeds) to run")
+    p.add_argument("--obstacles", type=options.count(0, 100_000), default=12,
+                   help="obstacles added one by one")  # fmt: skip
+    p.add_argument("--start", type=VOXEL, default=None, metavar="I,J,K", help="start voxel")
     p.add_argument(
         "--goal",
-        type=_voxel,
+        type=VOXEL,
         default=None,
         metavar="I,J,K",
         help="goal voxel",
@@ -85,48 +88,41 @@ def register(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("bench-regions", help="time MDCA, Bubble-bath, SFC, IRIS per path point", epilog=EPILOG,
                        formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, None)
-    p.add_argument("--paths", type=int, default=2, help="house paths (1-4)")
-    p.add_argument("--stride", type=int, default=2, help="every N-th path point")
+    p.add_argument("--paths", type=options.count(1, 4), default=2, help="house paths (1-4)")
+    p.add_argument("--stride", type=options.count(1, 10_000), default=2,
+                   help="every N-th path point")  # fmt: skip
     p.set_defaults(func=run_regions)
 
     p = sub.add_parser("explore", help="explore a map until 97 %% is seen", epilog=EPILOG,
                        formatter_class=options.HelpFormatter)  # fmt: skip
     common(p, "office")
     behaviour(p)
-    p.add_argument("--target", type=float, default=0.97, help="explored fraction to reach")
-    p.add_argument("--max-goals", type=int, default=300, help="give up after this many goals")
+    p.add_argument("--target", type=options.Number(0.0, 1.0, lo_open=True), default=0.97,
+                   help="explored fraction to reach")  # fmt: skip
+    p.add_argument("--max-goals", type=options.count(1, 1_000_000), default=300,
+                   help="give up after this many goals")  # fmt: skip
     p.add_argument(
         "--start",
-        type=_point,
+        type=options.Numbers(options.Number(), n=3, parsed=True),
         default=None,
         metavar="X,Y,Z",
         help="start position in metres (the default is 1,1,1)",
     )
     p.add_argument(
-        "--out", type=Path, default=None, help="write the flown trajectory (laboratory .json)"
+        "--out",
+        type=options.OutputFile((".json",)),
+        default=None,
+        help="write the flown trajectory (laboratory .json)",
     )
     p.set_defaults(func=run_explore)
 
 
-def _numbers(text: str, n: int, what: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        values = []
-    if len(values) != n:
-        raise argparse.ArgumentTypeError(f"{what} {text!r}: expected {n} comma-separated numbers")
-    return values
-
-
-def _voxel(text: str) -> tuple[int, int, int]:
-    v = _numbers(text, 3, "voxel")
-    if any(x != int(x) for x in v):
-        raise argparse.ArgumentTypeError(f"voxel {text!r}: expected integer indices")
-    return (int(v[0]), int(v[1]), int(v[2]))
-
-
-def _point(text: str) -> list[float]:
-    return _numbers(text, 3, "position")
+VOXEL = options.Numbers(options.Number(0, 100_000, integer=True), n=3, parsed=True)
+"""A voxel I,J,K (integer indices)."""
+MAP = options.Name(
+    lambda: MAPS, path_suffix=".npy", file=options.InputFile(lambda p: load_map(str(p), 0))
+)
+"""A generated map by name, or a .npy occupancy array (loaded, so checked, when given)."""
 
 
 def load_map(name: str, seed: int) -> Any:

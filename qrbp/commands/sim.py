@@ -53,36 +53,74 @@ def register(parser: argparse.ArgumentParser) -> None:
         "--lockstep", action="store_true", help="advance time with the setpoints received"
     )
     parser.add_argument(
-        "--dt", type=float, default=0.01, metavar="S", help="lockstep period per setpoint, s"
+        "--dt",
+        type=options.positive("s", hi=1.0),
+        default=0.01,
+        metavar="S",
+        help="lockstep period per setpoint, s",
     )
     parser.add_argument(
         "--step",
-        type=float,
+        type=options.Number(0.0005, 0.05, unit="s"),
         default=0.004,
         metavar="S",
         help="real-time physics step, also the finest telemetry period, s (0.0025 for 400 Hz)",
     )
     options.seed(parser, help="sensor-noise seed")
-    parser.add_argument("--signing-key", metavar="HEX", help="MAVLink 2 signing key, 64 hex chars")
-    parser.add_argument("--params", metavar="FILE", help="JSON file the parameters persist in")
+    parser.add_argument("--signing-key", type=options.Text(_signing_key), metavar="HEX",
+                        help="MAVLink 2 signing key, 64 hex chars")  # fmt: skip
+    parser.add_argument("--params", type=options.OutputFile((".json",), existing=_read_params),
+                        metavar="FILE", help="JSON file the parameters persist in")  # fmt: skip
     parser.add_argument(
         "--can",
+        type=options.Text(_cell_server),
         metavar="URL",
         help="with --stand thrust: also serve the simulated load cells there (bench)",
     )
     dds = parser.add_argument_group("DDS (PX4 v1.15+ uXRCE-DDS bridge topics, as PX4 + agent)")
-    dds.add_argument("--dds-domain", type=int, metavar="N", help="serve the topics on domain N")
-    dds.add_argument("--dds-ns", default="", metavar="NS", help="topic namespace, e.g. /px4_1")
+    dds.add_argument("--dds-domain", type=options.count(0, 232), metavar="N",
+                     help="serve the topics on domain N")  # fmt: skip
+    dds.add_argument("--dds-ns", type=options.Text(empty=True), default="", metavar="NS",
+                     help="topic namespace, e.g. /px4_1")  # fmt: skip
     dds.add_argument("--px4-version", choices=("1.15", "1.16"), default="1.15",
                      help="message definitions and topic names (1.16: _vN names)")  # fmt: skip
     dds.add_argument(
-        "--dds-interface", metavar="IFACE", help="network interface (default loopback)"
+        "--dds-interface",
+        type=options.Text(),
+        metavar="IFACE",
+        help="network interface (default loopback)",
     )
     parser.add_argument(
-        "--duration", type=float, metavar="S", help="stop after S wall-clock seconds"
+        "--duration",
+        type=options.positive("s"),
+        metavar="S",
+        help="stop after S wall-clock seconds",
     )
     options.output(parser, json_help="print one JSON object describing the endpoint")
     parser.set_defaults(func=run)
+
+
+def _signing_key(text: str) -> Any:
+    from flight.link.link import parse_signing_key
+
+    return parse_signing_key(text)
+
+
+def _read_params(path: Any) -> Any:
+    from flight.px4sim.params import ParamStore
+
+    return ParamStore(path)
+
+
+def _cell_server(url: str) -> None:
+    """``--can socketcand:HOST:PORT[?rig=NAME]``: well formed, its rig loads, its port is free."""
+    from bench.rig import load_rig
+    from bench.sim_env import parse_cell_server_url
+
+    host, port, rig = parse_cell_server_url(url)
+    load_rig(rig)
+    if port:
+        options.port_is_free(port, host)
 
 
 def _start_load_cells(server: Any, args: argparse.Namespace) -> Callable[[], None] | None:

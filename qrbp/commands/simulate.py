@@ -55,12 +55,18 @@ Positions are NED metres relative to the start point. Exit status: 0 when the fl
 """
 
 T = TypeVar("T")
+SCALE = options.positive(hi=100.0)
+"""A model scale (true / the controller's model)."""
 
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
-    parser.add_argument("--profile", default="hover", help="trajectory profile")
+    from flight.trajectory.profiles import profile_names
+
+    parser.add_argument(
+        "--profile", type=options.Name(profile_names), default="hover", help="trajectory profile"
+    )
     options.stand(parser, choices=STANDS, help="stand the simulated vehicle is mounted on")
     options.controller(
         parser,
@@ -71,15 +77,15 @@ def register(parser: argparse.ArgumentParser) -> None:
     options.calibration(parser)
     unc = DEFAULT_UNCERTAINTY
     model = parser.add_argument_group("vehicle vs the controller's model")
-    model.add_argument("--mass-scale", type=float, default=None,
+    model.add_argument("--mass-scale", type=SCALE, default=None,
                        help=f"true mass / controller's model (default {unc.mass_scale})")  # fmt: skip
-    model.add_argument("--inertia-scale", type=float, default=None,
+    model.add_argument("--inertia-scale", type=SCALE, default=None,
                        help=f"true inertia / controller's model (default {unc.inertia_scale})")  # fmt: skip
-    model.add_argument("--aero-scale", type=float, default=None,
+    model.add_argument("--aero-scale", type=SCALE, default=None,
                        help=f"wing forces / controller's model (default {unc.aero_scale})")  # fmt: skip
     model.add_argument(
         "--monte-carlo",
-        type=int,
+        type=options.count(1, 100_000),
         metavar="N",
         default=None,
         help="fly N vehicles sampled in mass x[1, 1.15], inertia x[0.7, 1.3], wing x[0.8, 1.2]; "
@@ -87,12 +93,17 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     options.seed(parser, help="sensor-noise seed (the first of --monte-carlo's)")
     options.rate(parser)
-    parser.add_argument("--physics-hz", type=float, default=1000.0, metavar="HZ",
+    parser.add_argument("--physics-hz", type=options.positive("Hz", hi=1e6), default=1000.0,
+                        metavar="HZ",
                         help="physics rate, Hz")  # fmt: skip
     options.output(parser, out_help="write the time history (.csv or .mcap)", metavar="FILE",
-                   json_help="print one JSON summary on stdout")  # fmt: skip
+                   json_help="print one JSON summary on stdout",
+                   out_type=options.OutputFile((".csv", ".mcap")))  # fmt: skip
     parser.add_argument(
-        "--plot", type=Path, metavar="FILE.png", help="write a Fig. 5.1-5.4-style PNG"
+        "--plot",
+        type=options.OutputFile((".png",)),
+        metavar="FILE.png",
+        help="write a Fig. 5.1-5.4-style PNG",
     )
     _register_model_error(parser)
     parser.set_defaults(func=run)
@@ -121,41 +132,49 @@ def _register_model_error(parser: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--rotor-efficiency",
         action="append",
+        type=options.Text(lambda t: parse_rotor_factor("--rotor-efficiency", t)),
         metavar="I=F",
         help="rotor I (1-4) gives F times the thrust the maps predict (repeatable)",
     )
     g.add_argument(
         "--cg-offset-m",
+        type=options.Text(lambda t: parse_triple("--cg-offset-m", t)),
         metavar="X,Y,Z",
         help="true centre of gravity minus the nominal one, body FRD metres",
     )
     g.add_argument(
         "--payload-drop-kg",
+        type=options.Text(lambda t: parse_at("--payload-drop-kg", t)),
         metavar="M@T",
         help="carry M kg at the centre of gravity and release it at T s",
     )
     g.add_argument(
         "--wind-mps",
+        type=options.Text(lambda t: parse_triple("--wind-mps", t)),
         metavar="X,Y,Z",
         help="steady wind velocity NED, m/s",
     )
     g.add_argument(
         "--gust-mps",
+        type=options.Text(lambda t: parse_at("--gust-mps", t)),
         metavar="A@T",
         help="a 2 s 1-cos gust of peak A m/s at T s, along the wind (north without wind)",
     )
     g.add_argument(
         "--scenario",
+        type=options.Name(lambda: SCENARIOS),
         metavar="NAME",
         help=f"a named model error ({', '.join(SCENARIOS)}); other options override it",
     )
     g.add_argument(
         "--compare",
+        type=options.Text(_compared),
         metavar="A,B",
         help="fly the same seed with each controller (e.g. baseline,mrac) and print each",
     )
     g.add_argument(
         "--suite",
+        type=options.Name(lambda: SUITES),
         metavar="NAME",
         help=f"run a named set of scenarios with baseline and mrac ({', '.join(SUITES)}): "
         "table, and a figure (--plot, default NAME-suite.png)",

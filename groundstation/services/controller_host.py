@@ -42,6 +42,10 @@ ATTITUDE_CMD_KEYS = (
 )
 
 
+PRIORITY_NOTICE = "Normal priority"
+"""Title of the notice that the asked real-time priority was refused (``qrbp gcs`` prints it)."""
+
+
 @dataclass(frozen=True, slots=True)
 class ControllerChoice:
     name: str = "mrac"
@@ -344,7 +348,7 @@ class ControllerHost:
         if refused and runner is not self._priority_reported_for:
             self._priority_reported_for = runner
             self.notices.warning(
-                "Normal priority", f"{refused}; the controller runs at normal priority"
+                PRIORITY_NOTICE, f"{refused}; the controller runs at normal priority"
             )
 
     def commanded_now(self) -> np.ndarray | None:

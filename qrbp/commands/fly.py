@@ -223,12 +223,21 @@ def _fly_with_progress(runner: ControllerRunner, duration_s: float, quiet: bool)
 
     runner.start()
     total = round(duration_s, 1)
+    told = runner.realtime_priority is None
     with tqdm(
         total=total, unit="s", desc="flying", file=sys.stderr, disable=quiet, leave=False
     ) as bar:
         try:
             while True:
                 result = runner.wait(0.1)
+                if not told and (runner.realtime_refused or result is not None):
+                    told = True
+                    if runner.realtime_refused:  # the flight goes on at normal priority
+                        tqdm.write(
+                            f"qrbp fly: warning: {runner.realtime_refused}; "
+                            "flying at normal priority",
+                            file=sys.stderr,
+                        )
                 bar.n = min(total, round(runner.status().t_s, 1))
                 bar.refresh()
                 if result is not None:

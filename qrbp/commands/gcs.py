@@ -104,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from groundstation.services.station import Station
 
     station = Station(config)
+    station.notices.subscribe(_print_priority_refusal)
     server = None
     try:
         if not args.no_vehicle:
@@ -148,6 +149,14 @@ def run(args: argparse.Namespace) -> int:
             "qrbp gcs: stopped (any flight was stopped and the vehicle disarmed)", file=sys.stderr
         )
     return 0
+
+
+def _print_priority_refusal(notice: Any) -> None:
+    """A refused real-time priority is said on the console too, not only in the page."""
+    from groundstation.services.controller_host import PRIORITY_NOTICE
+
+    if notice.title == PRIORITY_NOTICE:
+        print(f"qrbp gcs: warning: {notice.body}", file=sys.stderr, flush=True)
 
 
 def station_config(args: argparse.Namespace) -> Any:

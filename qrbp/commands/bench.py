@@ -70,7 +70,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     options.output(p)
     p.set_defaults(func=_cmd_dry_run)
     p = add("fit", "refit the maps from a run log (.mcap) or journal (.jsonl)")
-    p.add_argument("log", type=options.InputFile(suffixes=(".mcap", ".jsonl")),
+    p.add_argument("log", type=options.InputFile(_stand_log, suffixes=(".mcap", ".jsonl")),
                    help="run.mcap or journal.jsonl of a stand run")  # fmt: skip
     p.add_argument("--rig", type=RIG, default=None,
                    help="rig name for the calibration file (default: the log's)")  # fmt: skip
@@ -184,6 +184,20 @@ def _load_rig(name_or_path: str) -> Any:
     from bench.rig import load_rig
 
     return load_rig(name_or_path)
+
+
+def _stand_log(path: Path) -> None:
+    """A stand run's MCAP log (recognized from its content) or its UTF-8 JSONL journal."""
+    if path.suffix.lower() == ".mcap":
+        from flight.log.reader import detect_format
+
+        if detect_format(path) != "mcap":
+            raise ConfigError(f"{path}: not an MCAP file")
+    else:
+        try:
+            path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as err:
+            raise ConfigError(f"{path}: not a UTF-8 text file (byte {err.start})") from err
 
 
 def _read_cell(path: Path) -> Any:

@@ -240,13 +240,8 @@ def controller(
 ) -> None:
     """``--controller NAME`` and, where the command has them, ``--gain-set`` and ``--no-adaptation``."""
     group = parser.add_argument_group("controller")
-    group.add_argument(
-        "--controller",
-        default=default,
-        choices=choices,
-        type=None if choices else Text(),
-        help=help,
-    )
+    typed: dict[str, Any] = {"choices": choices} if choices else {"type": Text()}
+    group.add_argument("--controller", default=default, help=help, **typed)
     if gain_set is not None:
         group.add_argument(
             "--gain-set",
@@ -335,13 +330,8 @@ def stand(
     default: str | None = "free",
     help: str = "the simulated vehicle's stand",
 ) -> None:
-    parser.add_argument(
-        "--stand",
-        choices=choices,
-        type=None if choices else Name(_stand_names),
-        default=default,
-        help=help,
-    )
+    typed: dict[str, Any] = {"choices": choices} if choices else {"type": Name(_stand_names)}
+    parser.add_argument("--stand", default=default, help=help, **typed)
 
 
 def sim_speed(parser: argparse.ArgumentParser | Any, *, retired_speed: bool = False) -> Any:

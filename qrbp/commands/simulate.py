@@ -282,9 +282,27 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
     return 0 if report["n_unstable"] == 0 else 1
 
 
+def _refuse_unwritten_outputs(args: argparse.Namespace) -> None:
+    """An output the chosen mode does not write is refused, not silently dropped."""
+    mode, unwritten = None, []
+    if args.suite:
+        mode, unwritten = "--suite", [("--out", args.out)]
+    elif args.monte_carlo is not None:
+        mode, unwritten = "--monte-carlo", [("--out", args.out), ("--plot", args.plot)]
+    elif args.compare:
+        mode, unwritten = "--compare", [("--out", args.out), ("--plot", args.plot)]
+    for option, value in unwritten:
+        if value is not None:
+            raise ConfigError(
+                f"{option} {value}: {mode} writes no {option[2:]} file; leave {option} out "
+                "(or fly one vehicle without " + mode + ")"
+            )
+
+
 def run(args: argparse.Namespace) -> int:
     if args.plot is not None and args.plot.suffix.lower() != ".png":
         raise ConfigError(f"--plot {args.plot}: expected a .png file name")
+    _refuse_unwritten_outputs(args)
     if args.suite:
         return _run_suite(args)
     err = model_error_of(args)

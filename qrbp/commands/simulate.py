@@ -284,7 +284,7 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
 
 def _refuse_unwritten_outputs(args: argparse.Namespace) -> None:
     """An output the chosen mode does not write is refused, not silently dropped."""
-    mode, unwritten = None, []
+    mode, unwritten = "", []
     if args.suite:
         mode, unwritten = "--suite", [("--out", args.out)]
     elif args.monte_carlo is not None:
@@ -295,7 +295,7 @@ def _refuse_unwritten_outputs(args: argparse.Namespace) -> None:
         if value is not None:
             raise ConfigError(
                 f"{option} {value}: {mode} writes no {option[2:]} file; leave {option} out "
-                "(or fly one vehicle without " + mode + ")"
+                f"(or fly one vehicle without {mode})"
             )
 
 

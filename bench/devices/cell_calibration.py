@@ -123,26 +123,45 @@ def save_cell_calibration(cal: CellCalibration, path: Path, overwrite: bool = Fa
 
 
 def read_cell_calibration(path: Path) -> CellCalibration:
-    """One cell's calibration file (one-line :class:`CalibrationError` for a bad one)."""
+    """One cell's calibration file; a one-line :class:`CalibrationError` naming the file and the
+    field otherwise."""
     try:
         doc = json.loads(Path(path).read_text(encoding="utf-8"))
-        cal = CellCalibration(
-            str(doc["cell"]),
-            float(doc["newton_per_count"]),
-            int(doc["zero_counts"]),
+    except UnicodeDecodeError as err:
+        raise CalibrationError(f"{path}: not a UTF-8 text file (byte {err.start})") from err
+    except OSError as err:
+        raise CalibrationError(f"{path}: cannot read ({err.strerror})") from err
+    except ValueError as err:
+        raise CalibrationError(f"{path}: not valid JSON: {err}") from err
+    if not isinstance(doc, dict):
+        raise CalibrationError(f"{path}: not a load-cell calibration (expected a JSON object)")
+    for field in ("cell", "newton_per_count", "zero_counts"):
+        if field not in doc:
+            raise CalibrationError(f"{path}: missing field {field}")
+    name, npc, zero = doc["cell"], doc["newton_per_count"], doc["zero_counts"]
+    if not isinstance(name, str) or not name:
+        raise CalibrationError(f"{path}: cell = {name!r}: expected a cell name")
+    if isinstance(npc, bool) or not isinstance(npc, int | float) or not np.isfinite(npc) or not npc:
+        raise CalibrationError(
+            f"{path}: newton_per_count = {npc!r}: expected a finite non-zero number"
+        )
+    if isinstance(zero, float) and zero.is_integer():
+        zero = int(zero)
+    if isinstance(zero, bool) or not isinstance(zero, int):
+        raise CalibrationError(f"{path}: zero_counts = {zero!r}: expected an integer")
+    try:
+        return CellCalibration(
+            name,
+            float(npc),
+            zero,
             tuple(float(x) for x in doc.get("residuals_n") or ()),
             tuple(float(x) for x in doc.get("masses_kg") or ()),
             tuple(float(x) for x in doc.get("mean_counts") or ()),
             tared_utc=str(doc.get("tared_utc") or ""),
             known_weight_utc=str(doc.get("known_weight_utc") or ""),
         )
-    except (OSError, UnicodeDecodeError, KeyError, TypeError, ValueError, AttributeError) as err:
+    except (TypeError, ValueError) as err:
         raise CalibrationError(f"{path}: not a load-cell calibration: {err}") from err
-    if not (np.isfinite(cal.newton_per_count) and cal.newton_per_count != 0):
-        raise CalibrationError(
-            f"{path}: newton_per_count {cal.newton_per_count!r}: expected a finite non-zero number"
-        )
-    return cal
 
 
 def apply_cell_calibrations(rig: Rig, files: list[Path]) -> Rig:

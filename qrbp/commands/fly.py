@@ -49,17 +49,26 @@ def register(parser: argparse.ArgumentParser) -> None:
     options.connection(parser)
     options.dds_link(parser)
     parser.add_argument(
-        "--connect-timeout", type=float, default=10.0, metavar="S", help="link timeout, s"
+        "--connect-timeout",
+        type=options.positive("s", hi=3600.0),
+        default=10.0,
+        metavar="S",
+        help="link timeout, s",
     )
     src = parser.add_argument_group("trajectory").add_mutually_exclusive_group()
     src.add_argument(
         "--profile",
+        type=options.Name(profile_names),
         default=None,
         metavar="NAME",
         help=f"built-in profile (default: hover; one of {', '.join(profile_names())})",
     )
     src.add_argument(
-        "--trajectory", type=Path, default=None, metavar="FILE", help="CSV/.plan/JSON trajectory"
+        "--trajectory",
+        type=options.InputFile(options.read_trajectory, text=True),
+        default=None,
+        metavar="FILE",
+        help="CSV/.plan/JSON trajectory",
     )
     options.controller(
         parser,
@@ -85,7 +94,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     )
     out = options.output(parser, out_help="flight log (default: an armed flight is logged to "
                          "logs/TIME-PROFILE.mcap)", metavar="FILE.mcap",
-                         json_help="print one JSON summary on stdout")  # fmt: skip
+                         json_help="print one JSON summary on stdout",
+                         out_type=options.OutputFile((".mcap",)))  # fmt: skip
     out.add_argument("--no-log", action="store_true", help="keep no log of the flight")
     parser.set_defaults(func=run)
 
@@ -243,12 +253,21 @@ def _fly_with_progress(runner: ControllerRunner, duration_s: float, quiet: bool)
 
     runner.start()
     total = round(duration_s, 1)
+    told = runner.realtime_priority is None
     with tqdm(
         total=total, unit="s", desc="flying", file=sys.stderr, disable=quiet, leave=False
     ) as bar:
         try:
             while True:
                 result = runner.wait(0.1)
+                if not told and (runner.realtime_refused or result is not None):
+                    told = True
+                    if runner.realtime_refused:  # the flight goes on at normal priority
+                        tqdm.write(
+                            f"qrbp fly: warning: {runner.realtime_refused}; "
+                            "flying at normal priority",
+                            file=sys.stderr,
+                        )
                 bar.n = min(total, round(runner.status().t_s, 1))
                 bar.refresh()
                 if result is not None:

@@ -6,7 +6,6 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 from qrbp.commands import options
@@ -31,22 +30,28 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
     server = parser.add_argument_group("web server")
-    server.add_argument("--host", default="127.0.0.1", help="bind address (others need --token)")
+    server.add_argument(
+        "--host",
+        type=options.Text(),
+        default="127.0.0.1",
+        help="bind address (others need --token)",
+    )
     server.add_argument(
         "--port",
-        type=int,
+        type=options.Port(),
         default=None,
         help="HTTP port, 1..65535, refused when busy; 0: any free port; default 8080, or the next "
         "free one when 8080 is busy (the URL printed says which)",
     )
     server.add_argument(
         "--token",
+        type=options.Text(),
         default=None,
         help="access token every browser must enter (required off loopback)",
     )
     server.add_argument(
         "--exit-after",
-        type=float,
+        type=options.positive("s"),
         default=None,
         metavar="S",
         help="stop after S seconds (smoke tests)",
@@ -65,7 +70,7 @@ def register(parser: argparse.ArgumentParser) -> None:
     options.sim_speed(parser)
     parser.add_argument(
         "--record-dir",
-        type=Path,
+        type=options.OutputDir(),
         default=logs_dir(),
         help="where flight logs go (every armed flight is logged, by time; as qrbp fly)",
     )
@@ -100,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
     from groundstation.services.station import Station
 
     station = Station(config)
+    station.notices.subscribe(_print_priority_refusal)
     server = None
     try:
         if not args.no_vehicle:
@@ -144,6 +150,14 @@ def run(args: argparse.Namespace) -> int:
             "qrbp gcs: stopped (any flight was stopped and the vehicle disarmed)", file=sys.stderr
         )
     return 0
+
+
+def _print_priority_refusal(notice: Any) -> None:
+    """A refused real-time priority is said on the console too, not only in the page."""
+    from groundstation.services.controller_host import PRIORITY_NOTICE
+
+    if notice.title == PRIORITY_NOTICE:
+        print(f"qrbp gcs: warning: {notice.body}", file=sys.stderr, flush=True)
 
 
 def station_config(args: argparse.Namespace) -> Any:

@@ -6,16 +6,25 @@ and a solution that fails a check raises :class:`DesignError` instead of flying.
 
 Sign trap (docs/facts.md): ``control.lyap(A, Q)`` solves ``A X + X A^T + Q = 0``; the MRAC matrix P
 of eq. 3.12 (``P A_ref + A_ref^T P = -Q``) is therefore ``control.lyap(A_ref.T, Q)``.
+
+Start-up: importing python-control (it brings scipy.signal and matplotlib) costs about 2 s, more
+than a whole hover simulation. The solvers' raw outputs are therefore kept in a small disk cache
+keyed by the SHA-256 of the solver's name and its input arrays (:func:`_solved`); the checks below
+run on every solution, cached or not, so a stale or damaged entry is refused and solved again.
+``QRBP_CACHE_DIR`` names the cache folder (default ``$XDG_CACHE_HOME/qrbp`` or ``~/.cache/qrbp``);
+``QRBP_CACHE_DIR=off`` turns the cache off.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import hashlib
+import os
+import tempfile
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
-import control
 import numpy as np
-import scipy.optimize
 from numpy.typing import NDArray
 
 from flight.errors import QrbpError
@@ -54,6 +63,67 @@ class LqrSolution:
     """max Re(eig(A - B K)); negative means the closed loop is Hurwitz."""
 
 
+def _cache_dir() -> Path | None:
+    env = os.environ.get("QRBP_CACHE_DIR")
+    if env is not None:
+        return None if env.strip().lower() in ("", "off", "0") else Path(env) / "designs"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "qrbp" / "designs"
+
+
+def _solved(kind: str, inputs: Sequence[Mat], solve: Callable[[], Sequence[Mat]]) -> list[Mat]:
+    """``solve()``'s arrays, from the disk cache when the same ``kind`` and ``inputs`` were solved
+    before (module docstring). A cache that cannot be read or written is passed by silently."""
+    digest = hashlib.sha256(kind.encode())
+    for a in inputs:
+        arr = np.ascontiguousarray(a, dtype=np.float64)
+        digest.update(repr(arr.shape).encode())
+        digest.update(arr.tobytes())
+    folder = _cache_dir()
+    path = folder / f"{kind}-{digest.hexdigest()[:32]}.npz" if folder is not None else None
+    if path is not None:
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                return [np.asarray(data[f"a{i}"], dtype=np.float64) for i in range(len(data.files))]
+        except (OSError, ValueError, KeyError):
+            pass
+    out = [np.asarray(a, dtype=np.float64) for a in solve()]
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **{f"a{i}": a for i, a in enumerate(out)})
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return out
+
+
+def _lyap(a_t: Mat, q: Mat) -> Mat:
+    """``control.lyap(a_t, q)`` (solves ``a_t X + X a_t^T + q = 0``), cached."""
+
+    def solve() -> list[Mat]:
+        import control
+
+        return [np.asarray(control.lyap(a_t, q), dtype=float)]
+
+    return _solved("lyap", (a_t, q), solve)[0]
+
+
+def _care(a: Mat, b: Mat, q: Mat, r: Mat) -> tuple[Mat, Mat]:
+    """``(P, K)`` of ``control.care(a, b, q, r)``, cached."""
+
+    def solve() -> list[Mat]:
+        import control
+
+        p, _, k = control.care(a, b, q, r)
+        return [np.asarray(p, dtype=float), np.asarray(k, dtype=float)]
+
+    p, k = _solved("care", (a, b, q, r), solve)
+    return p, k
+
+
 def spectral_abscissa(a: Mat) -> float:
     """Largest real part of the eigenvalues of ``a``."""
     return float(np.max(np.linalg.eigvals(np.asarray(a, dtype=float)).real))
@@ -84,7 +154,7 @@ def lyapunov_p(a_ref: Mat, q: Mat, name: str = "lyapunov") -> LyapunovSolution:
         raise DesignError(f"{name}: A_ref is not Hurwitz (max real eigenvalue {abscissa:.3g})")
     _symmetric_pd_check(qq, f"{name} Q")
     # control.lyap(A, Q) solves A X + X A^T + Q = 0: pass A_ref^T (docs/facts.md sign trap).
-    p = np.asarray(control.lyap(a.T, qq), dtype=float)
+    p = _lyap(a.T, qq)
     p = 0.5 * (p + p.T)
     residual = float(np.linalg.norm(a.T @ p + p @ a + qq) / np.linalg.norm(qq))
     if residual > RESIDUAL_TOL:
@@ -97,9 +167,7 @@ def lqr(a: Mat, b: Mat, q: Mat, r: Mat, name: str = "lqr") -> LqrSolution:
     """LQR design by the algebraic Riccati equation (eq. 3.50), with its checks."""
     aa, bb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     qq, rr = np.asarray(q, dtype=float), np.asarray(r, dtype=float)
-    p, _, k = control.care(aa, bb, qq, rr)
-    p = np.asarray(p, dtype=float)
-    k = np.asarray(k, dtype=float)
+    p, k = _care(aa, bb, qq, rr)
     res = aa.T @ p + p @ aa + qq - p @ bb @ np.linalg.solve(rr, bb.T) @ p
     residual = float(np.linalg.norm(res)) / max(float(np.linalg.norm(qq)), 1e-300)
     if residual > 1e-6:
@@ -150,6 +218,8 @@ def common_lyapunov_p(a_refs: Sequence[Mat], q: Mat, name: str = "switched") -> 
     def cost(v: NDArray[np.float64]) -> float:
         p = unpack(v)
         return lyapunov_margin(mats, p, qq) + 1e-3 * float(np.trace(p))
+
+    import scipy.optimize
 
     start = np.linalg.cholesky(np.sum(own, axis=0))[tril]
     best = scipy.optimize.minimize(cost, start, method="Nelder-Mead", options={"maxiter": 20000})

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import stats
 
 from flight.errors import CalibrationError
 
@@ -128,6 +127,8 @@ class PolyMap:
         vander = np.vander(xa, self.degree + 1, increasing=True)
         cov = np.asarray(self.covariance)
         var = np.einsum("ij,jk,ik->i", vander, cov, vander)
+        from scipy import stats  # on demand: scipy.stats costs ~0.5 s to import
+
         t = stats.t.ppf(0.5 + level / 2.0, self.dof)
         return np.asarray(t * np.sqrt(np.maximum(var, 0.0))).reshape(np.shape(x))
 

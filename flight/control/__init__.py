@@ -86,6 +86,7 @@ def build_controller(
     robust: RobustOptions | None = None,
     calibration: Calibration | str | Path | None = None,
     vehicle: Any = None,
+    fast: bool = False,
 ) -> MracController:
     """Build a controller.
 
@@ -100,6 +101,8 @@ def build_controller(
     calibration : thrust maps (default ``calib_data/default.json``).
     vehicle : the controller's *model* of the vehicle (``VehicleParams``; default the nominal
         ``flight.model.params.load_vehicle()``): mass, inertia, wing and rotor geometry.
+    fast : the same controller with its tick compiled (:mod:`flight.control.fast`, held to this
+        reference tick by tick by the tests); False gives the readable reference.
     """
     if name not in CONTROLLER_NAMES:
         raise ConfigError(f"unknown controller {name!r}; expected one of {CONTROLLER_NAMES}")
@@ -130,4 +133,8 @@ def build_controller(
         robust=robust or NO_ROBUST,
         rate_hz=float(rate_hz),
     )
+    if fast:
+        from flight.control.fast import FastMracController
+
+        return FastMracController(params, name)
     return MracController(params, name)

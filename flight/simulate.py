@@ -37,8 +37,6 @@ from numpy.typing import NDArray
 from flight.control.resolver import DEFAULT_CONTROLLER, SIM_CONTROLLER, resolve_controller
 from flight.errors import ConfigError
 from flight.model.frames import (
-    longitudinal_pitch_rad,
-    quat_to_p_euler,
     quat_to_rotation,
     tilt_from_hover_rad,
 )
@@ -120,9 +118,16 @@ class SimResult:
         return {"x": float(rms[0]), "y": float(rms[1]), "z": float(rms[2])}
 
     def pitch_from_hover_deg(self) -> Array:
-        return np.array(
-            [abs(math.degrees(longitudinal_pitch_rad(q) - math.pi / 2)) for q in self.q_wxyz]
-        )
+        """|theta - 90 deg| per tick, theta of :func:`flight.model.frames.longitudinal_pitch_rad`
+        (heading 0), for all ticks at once."""
+        r = _rotations(self.q_wxyz)
+        theta = np.arctan2(-r[:, 2, 0], r[:, 0, 0])
+        return np.abs(np.degrees(theta - math.pi / 2))
+
+    def tilt_from_hover_deg(self) -> Array:
+        """:func:`flight.model.frames.tilt_from_hover_rad` per tick, degrees."""
+        r = _rotations(self.q_wxyz)
+        return np.degrees(np.arccos(np.clip(-r[:, 2, 0], -1.0, 1.0)))
 
     def rms_deg(self) -> dict[str, float]:
         # Against a commanded attitude the error is the rotation vector of R_cmd^T R in
@@ -131,15 +136,14 @@ class SimResult:
         from flight.control.attitude import commanded_rotation, rotation_error
         from flight.control.mode_switch import QUAD
 
-        errs = []
-        for q, cmd in zip(self.q_wxyz, self.attitude_cmd_rad):
-            if np.all(np.isfinite(cmd)):
-                r_cmd = commanded_rotation(QUAD, float(cmd[1]), float(cmd[2]), float(cmd[0]), 0.0)
-                ang = rotation_error(r_cmd, quat_to_rotation(q))
-            else:
-                ang = np.array(quat_to_p_euler(q))
-            errs.append(np.degrees(np.angle(np.exp(1j * ang))))
-        e = np.array(errs) if errs else np.zeros((1, 3))
+        n = len(self.q_wxyz)
+        ang = _p_euler(self.q_wxyz) if n else np.zeros((0, 3))
+        commanded = np.all(np.isfinite(self.attitude_cmd_rad), axis=1) if n else []
+        for i in np.flatnonzero(commanded):
+            cmd = self.attitude_cmd_rad[i]
+            r_cmd = commanded_rotation(QUAD, float(cmd[1]), float(cmd[2]), float(cmd[0]), 0.0)
+            ang[i] = rotation_error(r_cmd, quat_to_rotation(self.q_wxyz[i]))
+        e = np.degrees(np.angle(np.exp(1j * ang))) if n else np.zeros((1, 3))
         rms = np.sqrt(np.mean(e**2, axis=0))
         return {"roll": float(rms[0]), "pitch": float(rms[1]), "yaw": float(rms[2])}
 
@@ -161,9 +165,7 @@ class SimResult:
             "seed": self.seed,
             "rms_m": {k: round(v, 5) for k, v in self.rms_m().items()},
             "max_abs_pitch_deg": round(float(np.max(self.pitch_from_hover_deg(), initial=0.0)), 3),
-            "max_tilt_deg": round(
-                max((math.degrees(tilt_from_hover_rad(q)) for q in self.q_wxyz), default=0.0), 3
-            ),
+            "max_tilt_deg": round(float(np.max(self.tilt_from_hover_deg(), initial=0.0)), 3),
             "final_pos_m": {"x": float(final[0]), "y": float(final[1]), "z": float(final[2])},
             "controller_tick_us": {
                 "p50": round(float(np.percentile(tick, 50)), 2),
@@ -181,6 +183,38 @@ class SimResult:
         """Largest distance between the truth and the commanded position over the run."""
         err = self.pos_ned_m - self.pos_sp_ned_m
         return float(np.max(np.linalg.norm(err, axis=1), initial=0.0))
+
+
+def _rotations(q_wxyz: Array) -> Array:
+    """:func:`flight.model.frames.quat_to_rotation` of every row of ``q_wxyz`` (n, 3, 3): the
+    summary's metrics over a whole flight without a Python call per tick."""
+    q = np.asarray(q_wxyz, dtype=float).reshape(-1, 4)
+    q = q / np.linalg.norm(q, axis=1)[:, None]
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    r = np.empty((len(q), 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - w * z)
+    r[:, 0, 2] = 2 * (x * z + w * y)
+    r[:, 1, 0] = 2 * (x * y + w * z)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - w * x)
+    r[:, 2, 0] = 2 * (x * z - w * y)
+    r[:, 2, 1] = 2 * (y * z + w * x)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r
+
+
+def _p_euler(q_wxyz: Array) -> Array:
+    """:func:`flight.model.frames.quat_to_p_euler` of every row (n, 3): roll, pitch, yaw of
+    R_P = R C_P_FROM_J^T, whose columns are R's third, second and minus first."""
+    r = _rotations(q_wxyz)
+    rp00, rp01, rp10, rp11 = r[:, 0, 2], r[:, 0, 1], r[:, 1, 2], r[:, 1, 1]
+    rp20, rp21, rp22 = r[:, 2, 2], r[:, 2, 1], -r[:, 2, 0]
+    pitch = np.arcsin(np.clip(-rp20, -1.0, 1.0))
+    singular = np.abs(rp20) > 1.0 - 1e-9
+    roll = np.where(singular, 0.0, np.arctan2(rp21, rp22))
+    yaw = np.where(singular, np.arctan2(-rp01, rp11), np.arctan2(rp10, rp00))
+    return np.column_stack([roll, pitch, yaw])
 
 
 def _trajectory(profile: str | Trajectory) -> tuple[str, Trajectory]:
@@ -208,9 +242,13 @@ def run_simulation(
     extra_s: float = 0.0,
     progress: Callable[[float, float], None] | None = None,
     controller_options: dict[str, Any] | None = None,
+    fast_controller: bool = True,
 ) -> SimResult:
     """Fly ``profile`` with ``controller`` on the simulated vehicle; never raises for a bad flight
-    (the status says what happened), only for bad arguments (ConfigError)."""
+    (the status says what happened), only for bad arguments (ConfigError).
+
+    ``fast_controller``: a controller named here flies its compiled tick
+    (:mod:`flight.control.fast`, the same outputs); False flies the readable reference."""
     if not (math.isfinite(controller_rate_hz) and 1.0 <= controller_rate_hz <= physics_hz):
         raise ConfigError(f"controller rate {controller_rate_hz} Hz: expected 1..{physics_hz} Hz")
     steps_per_tick = physics_hz / controller_rate_hz
@@ -240,6 +278,7 @@ def run_simulation(
             from flight.control.studies import gain_set_for_profile
 
             options.setdefault("gain_set", gain_set_for_profile(name))
+            options.setdefault("fast", fast_controller)
         ctrl = resolve_controller(controller, controller_rate_hz, nominal, **options)
         ctrl_name = controller or DEFAULT_CONTROLLER
     else:
@@ -370,6 +409,18 @@ def _fly(
 
 
 def _diagnostic_arrays(rows: list[dict[str, Any]]) -> dict[str, Array]:
+    if rows and all(isinstance(v, float) for v in rows[0].values()):
+        # every tick with the first tick's keys, all floats (the controllers of flight.control):
+        # one table instead of a dict lookup per key and tick
+        first = tuple(rows[0])
+        if all(tuple(r) == first for r in rows):
+            try:
+                table = np.array([list(r.values()) for r in rows], dtype=float)
+            except (TypeError, ValueError):
+                pass
+            else:
+                order = sorted(range(len(first)), key=first.__getitem__)
+                return {first[j]: table[:, j].copy() for j in order}
     keys = sorted({k for r in rows for k, v in r.items() if isinstance(v, (int, float))})
     return {k: np.array([float(r.get(k, math.nan)) for r in rows]) for k in keys}
 
@@ -377,7 +428,8 @@ def _diagnostic_arrays(rows: list[dict[str, Any]]) -> dict[str, Array]:
 def _check(
     sim: Simulator, x: Array, t_s: float, contact: bool, airborne: bool, extent_m: float = 0.0
 ) -> tuple[SimStatus, str] | None:
-    if not np.isfinite(x).all():
+    # the sum is finite whenever every entry is (one reduction instead of a mask per tick)
+    if not math.isfinite(float(x.sum())) and not np.isfinite(x).all():
         return SimStatus.DIVERGED, f"state not finite at t = {t_s:.2f} s"
     limit_m = DIVERGED_POS_M + extent_m
     if math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > limit_m:

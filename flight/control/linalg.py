@@ -84,7 +84,9 @@ def _solved(kind: str, inputs: Sequence[Mat], solve: Callable[[], Sequence[Mat]]
     if path is not None:
         try:
             with np.load(path, allow_pickle=False) as data:
-                return [np.asarray(data[f"a{i}"], dtype=np.float64) for i in range(len(data.files))]
+                return [
+                    np.asarray(data[f"arr_{i}"], dtype=np.float64) for i in range(len(data.files))
+                ]
         except (OSError, ValueError, KeyError):
             pass
     out = [np.asarray(a, dtype=np.float64) for a in solve()]
@@ -93,7 +95,7 @@ def _solved(kind: str, inputs: Sequence[Mat], solve: Callable[[], Sequence[Mat]]
             path.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **{f"a{i}": a for i, a in enumerate(out)})
+                np.savez(fh, *out)  # stored as arr_0, arr_1, ...
             os.replace(tmp, path)
         except OSError:
             pass

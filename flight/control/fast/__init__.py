@@ -172,6 +172,8 @@ def pack_params(params: ref.ControllerParams) -> Vec:
     _put(p, k.P_DYN_BINV, params.dyn_b_inv, 4)
     _put(p, k.P_DYN_P, params.dyn_p, 4)
     _put(p, k.P_DYN_GAMMA, params.dyn_gamma, 5)
+    _put(p, k.P_LAT_GAMMA_FULL, np.diag(np.asarray(params.lat_gamma, dtype=float)), 16)
+    _put(p, k.P_DYN_GAMMA_FULL, np.diag(np.asarray(params.dyn_gamma, dtype=float)), 25)
     _put(p, k.P_KPKIN, params.k_p_kin, 4)
     _put(p, k.P_MIXINV, params.mixer_inverse, 16)
     _put(p, k.P_BKIN, params.b_kin_inverses[0], 4)

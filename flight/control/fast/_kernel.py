@@ -66,7 +66,9 @@ P_BKIN = P_MIXINV + 16  # 2 x (2, 2): modes 1, 2
 P_MAPS = P_BKIN + 8  # 4 x (lo, hi, n, coefficients[MAX_COEFS])
 MAP_STRIDE = 3 + MAX_COEFS
 P_LONG_ROBUST = P_MAPS + 4 * MAP_STRIDE  # 8 entries, the longitudinal MRAC's
-P_SIZE = P_LONG_ROBUST + 8
+P_LAT_GAMMA_FULL = P_LONG_ROBUST + 8  # (4, 4) = diag(P_LAT_GAMMA)
+P_DYN_GAMMA_FULL = P_LAT_GAMMA_FULL + 16  # (5, 5) = diag(P_DYN_GAMMA)
+P_SIZE = P_DYN_GAMMA_FULL + 25
 
 # ---- state vector S --------------------------------------------------------------------------
 S_T = 0
@@ -107,6 +109,55 @@ O_ERROR_VALUE = 6
 O_DIAG = 7
 N_DIAG = 25
 O_SIZE = O_DIAG + N_DIAG
+
+
+# Arrays are built with np.empty and element stores: np.array([...]) of a list literal builds a
+# list first (heap), which cost more than the arithmetic of the whole tick.
+@njit(cache=True)
+def _vec2(a, b):  # type: ignore[no-untyped-def]
+    out = np.empty(2)
+    out[0] = a
+    out[1] = b
+    return out
+
+
+@njit(cache=True)
+def _vec3(a, b, c):  # type: ignore[no-untyped-def]
+    out = np.empty(3)
+    out[0] = a
+    out[1] = b
+    out[2] = c
+    return out
+
+
+@njit(cache=True)
+def _mat3(a, b, c, d, e, f, g, h, i):  # type: ignore[no-untyped-def]
+    out = np.empty((3, 3))
+    out[0, 0] = a
+    out[0, 1] = b
+    out[0, 2] = c
+    out[1, 0] = d
+    out[1, 1] = e
+    out[1, 2] = f
+    out[2, 0] = g
+    out[2, 1] = h
+    out[2, 2] = i
+    return out
+
+
+@njit(cache=True)
+def _tmatmul(a, b):  # type: ignore[no-untyped-def]
+    """a.T @ b."""
+    k, n = a.shape
+    m = b.shape[1]
+    out = np.zeros((n, m))
+    for i in range(n):
+        for j in range(m):
+            s = 0.0
+            for t in range(k):
+                s += a[t, i] * b[t, j]
+            out[i, j] = s
+    return out
 
 
 @njit(cache=True)
@@ -164,8 +215,18 @@ def _dot(a, b):  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def _norm(a):  # type: ignore[no-untyped-def]
     s = 0.0
-    for v in a.flat:
-        s += v * v
+    for i in range(a.shape[0]):
+        s += a[i] * a[i]
+    return math.sqrt(s)
+
+
+@njit(cache=True)
+def _norm2(a):  # type: ignore[no-untyped-def]
+    """Frobenius norm of a 2-D array."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            s += a[i, j] * a[i, j]
     return math.sqrt(s)
 
 
@@ -180,9 +241,9 @@ def _euler_zyx(roll, pitch, yaw):  # type: ignore[no-untyped-def]
     cph, sph = math.cos(roll), math.sin(roll)
     cth, sth = math.cos(pitch), math.sin(pitch)
     cps, sps = math.cos(yaw), math.sin(yaw)
-    rz = np.array([[cps, -sps, 0.0], [sps, cps, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cth, 0.0, sth], [0.0, 1.0, 0.0], [-sth, 0.0, cth]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cph, -sph], [0.0, sph, cph]])
+    rz = _mat3(cps, -sps, 0.0, sps, cps, 0.0, 0.0, 0.0, 1.0)
+    ry = _mat3(cth, 0.0, sth, 0.0, 1.0, 0.0, -sth, 0.0, cth)
+    rx = _mat3(1.0, 0.0, 0.0, 0.0, cph, -sph, 0.0, sph, cph)
     return _matmul(_matmul(rz, ry), rx)
 
 
@@ -191,7 +252,7 @@ def _commanded_rotation(mode, theta_cmd, psi_cmd, phi_cmd, heading):  # type: ig
     """flight.control.attitude.commanded_rotation."""
     if mode == QUAD:
         r_p = _euler_zyx(psi_cmd, theta_cmd - math.pi / 2, heading - phi_cmd)
-        c_p_from_j = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+        c_p_from_j = _mat3(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0)
         return _matmul(r_p, c_p_from_j)
     return _euler_zyx(phi_cmd, theta_cmd, heading + psi_cmd)
 
@@ -199,9 +260,9 @@ def _commanded_rotation(mode, theta_cmd, psi_cmd, phi_cmd, heading):  # type: ig
 @njit(cache=True)
 def _rotation_error(r_cmd, r):  # type: ignore[no-untyped-def]
     """flight.control.attitude.rotation_error."""
-    re = _matmul(r_cmd.T.copy(), r)
+    re = _tmatmul(r_cmd, r)
     cos_a = max(-1.0, min(1.0, 0.5 * (re[0, 0] + re[1, 1] + re[2, 2] - 1.0)))
-    v = 0.5 * np.array([re[2, 1] - re[1, 2], re[0, 2] - re[2, 0], re[1, 0] - re[0, 1]])
+    v = _vec3(0.5 * (re[2, 1] - re[1, 2]), 0.5 * (re[0, 2] - re[2, 0]), 0.5 * (re[1, 0] - re[0, 1]))
     sin_a = _norm(v)
     angle = math.atan2(sin_a, cos_a)
     if sin_a < 1e-9:
@@ -299,7 +360,7 @@ def _integrate_gain(k, rate, dt, p, ro):  # type: ignore[no-untyped-def]
     if p[ro] != 0.0:
         bound = p[ro + 1]
         for j in range(new.shape[1]):
-            norm = _norm(new[:, j].copy())
+            norm = _norm(new[:, j])
             if norm > bound:
                 for i in range(new.shape[0]):
                     new[i, j] *= bound / norm
@@ -330,7 +391,7 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
     rot[2, 2] = 1 - 2 * (x * x + y * y)
     yaw = meas[M_YAW]
     ch, sh = math.cos(yaw), math.sin(yaw)
-    h = np.array([[ch, -sh, 0.0], [sh, ch, 0.0], [0.0, 0.0, 1.0]])
+    h = _mat3(ch, -sh, 0.0, sh, ch, 0.0, 0.0, 0.0, 1.0)
     forward = rot[0, 0] * h[0, 0] + rot[1, 0] * h[1, 0]
     theta = math.atan2(-rot[2, 0], forward)
     pos_err = _tmatvec(h, meas[M_POS : M_POS + 3] - meas[M_SP_POS : M_SP_POS + 3])
@@ -382,7 +443,14 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
     alpha = (theta - gam + math.pi) % (2 * math.pi) - math.pi
     v2 = speed_sq / REGRESSOR_SPEED_SQ
     sg, cg = math.sin(gam), math.cos(gam)
-    phi_long = np.array([1.0, v2 * sg, v2 * alpha * sg, v2 * cg, v2 * alpha * cg, v2, v2 * alpha])
+    phi_long = np.empty(7)
+    phi_long[0] = 1.0
+    phi_long[1] = v2 * sg
+    phi_long[2] = v2 * alpha * sg
+    phi_long[3] = v2 * cg
+    phi_long[4] = v2 * alpha * cg
+    phi_long[5] = v2
+    phi_long[6] = v2 * alpha
     kx = p[P_KX : P_KX + 27].reshape((3, 9))
     xx = np.empty(9)
     xx[:3] = s[S_EYI : S_EYI + 3]
@@ -446,8 +514,8 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
         f_up = -(u[2] + mass * (acc_cmd[2] - GRAVITY) + mfz_c)
 
     # 3. lateral y MRAC (eq. 3.59-3.70)
-    e_y = np.array([pe[1], vel_err[1]])
-    r_hb = _matmul(h.T.copy(), rot)
+    e_y = _vec2(pe[1], vel_err[1])
+    r_hb = _tmatmul(h, rot)
     v_body = _tmatvec(rot, meas[M_VEL : M_VEL + 3])
     vb = _norm(v_body)
     phi_y = np.ones(4)
@@ -462,12 +530,12 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
         f_y = mass * (-k_p_a * e_y[0] - k_d_a * e_y[1] + acc_cmd[1]) - _dot(
             p[P_LAT_THETA : P_LAT_THETA + 4], phi_y
         )
-        f_y = f_y + (_dot(lat_k[:, 0].copy(), phi_y) if adapt else 0.0)
+        f_y = f_y + (_dot(lat_k[:, 0], phi_y) if adapt else 0.0)
         f_y = max(-f_h_max, min(f_h_max, f_y))
         if adapt:
             rate_k = _adaptive_rate(
                 lat_k,
-                np.diag(p[P_LAT_GAMMA : P_LAT_GAMMA + 4].copy()),
+                p[P_LAT_GAMMA_FULL : P_LAT_GAMMA_FULL + 16].reshape((4, 4)),
                 True,
                 phi_y,
                 e_y - lat_e_ref,
@@ -477,7 +545,9 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
                 P_ROBUST,
             )
             lat_k = _integrate_gain(lat_k, rate_k, dt, p, P_ROBUST)
-        lat_e_ref = lat_e_ref + dt * _matvec(p[P_LAT_AREF : P_LAT_AREF + 4].reshape((2, 2)), lat_e_ref)
+        lat_e_ref = lat_e_ref + dt * _matvec(
+            p[P_LAT_AREF : P_LAT_AREF + 4].reshape((2, 2)), lat_e_ref
+        )
 
     # tilt limit (controller._limit_tilt)
     if not attitude_only:
@@ -527,10 +597,12 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
     phi_acc_cmd = (phi_rate_cmd - s[S_PHI_RATE]) / dt
     r_cmd = _commanded_rotation(mode, theta_cmd, psi_cmd, phi_cmd, yaw)
     e_att = _rotation_error(r_cmd, rot)
-    force_ned = _matvec(h, np.array([f_fwd, f_right, -f_upc]))
+    force_ned = _matvec(h, _vec3(f_fwd, f_right, -f_upc))
     force_norm = _norm(force_ned)
     if force_norm > 1e-9:
-        cos_tilt = _dot(rot[:, 0].copy(), force_ned) / force_norm
+        cos_tilt = (
+            rot[0, 0] * force_ned[0] + rot[1, 0] * force_ned[1] + rot[2, 0] * force_ned[2]
+        ) / force_norm
         tilt_err = math.acos(max(-1.0, min(1.0, cos_tilt)))
     else:
         tilt_err = 0.0
@@ -549,18 +621,21 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
     a_dyn_ref = p[rl + 4 : rl + 8].reshape((2, 2))
     bk_inv = p[P_BKIN + 4 * (mode - 1) : P_BKIN + 4 * mode].reshape((2, 2))
     k_p_kin = p[P_KPKIN : P_KPKIN + 4].reshape((2, 2))
-    ang_err = np.array([e_att[0], e_att[2]])
-    ang_rate_cmd = np.array([phi_rate_cmd, 0.0])
-    rates = np.array([om0, om2])
+    ang_err = _vec2(e_att[0], e_att[2])
+    ang_rate_cmd = _vec2(phi_rate_cmd, 0.0)
+    rates = _vec2(om0, om2)
     rate_cmd = _matvec(bk_inv, ang_rate_cmd - _matvec(k_p_kin, ang_err))
-    rate_cmd_dot = _matvec(
-        bk_inv, np.array([phi_acc_cmd, 0.0]) - _matvec(k_p_kin, rates - ang_rate_cmd)
-    )
+    rate_cmd_dot = _matvec(bk_inv, _vec2(phi_acc_cmd, 0.0) - _matvec(k_p_kin, rates - ang_rate_cmd))
     rho = _matvec(
         p[P_DYN_BINV : P_DYN_BINV + 4].reshape((2, 2)),
         _matvec(-a_dyn_ref, rate_cmd) + rate_cmd_dot,
     )
-    omega_dyn = np.array([rates[0], rates[1], rho[0], rho[1], 1.0])
+    omega_dyn = np.empty(5)
+    omega_dyn[0] = rates[0]
+    omega_dyn[1] = rates[1]
+    omega_dyn[2] = rho[0]
+    omega_dyn[3] = rho[1]
+    omega_dyn[4] = 1.0
     if mode != QUAD and p[P_LAT + 3] == 1.0:
         omega_dyn[:4] = 0.0
     k_dyn = s[S_KDYN : S_KDYN + 10].reshape((5, 2)).copy()
@@ -577,7 +652,7 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
     if adapt_rates:
         rate_kd = _adaptive_rate(
             k_dyn,
-            np.diag(p[P_DYN_GAMMA : P_DYN_GAMMA + 5].copy()),
+            p[P_DYN_GAMMA_FULL : P_DYN_GAMMA_FULL + 25].reshape((5, 5)),
             True,
             omega_dyn,
             rates - rate_ref,
@@ -601,7 +676,11 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
         t_upper = 0.5 * thrust - 0.5 * m_over_l
         t_lower = 0.5 * thrust + 0.5 * m_over_l
         priority = False
-    wrench_j = np.array([t_upper, t_lower, mom_x, mom_z])
+    wrench_j = np.empty(4)
+    wrench_j[0] = t_upper
+    wrench_j[1] = t_lower
+    wrench_j[2] = mom_x
+    wrench_j[3] = mom_z
     rotors = _matvec(p[P_MIXINV : P_MIXINV + 16].reshape((4, 4)), wrench_j)
     wrench_p = (t_upper + t_lower, mom_z, -arm * t_upper + arm * t_lower, -mom_x)
     flags = 0
@@ -677,9 +756,9 @@ def step(p, s, meas, dt, s_new, out):  # type: ignore[no-untyped-def]
     out[d + 16] = t_upper
     out[d + 17] = t_lower
     out[d + 18] = _norm(e_long)
-    out[d + 19] = _norm(k_tilde)
-    out[d + 20] = _norm(lat_k)
-    out[d + 21] = _norm(k_dyn)
+    out[d + 19] = _norm2(k_tilde)
+    out[d + 20] = _norm2(lat_k)
+    out[d + 21] = _norm2(k_dyn)
     out[d + 22] = m_ad[0]
     out[d + 23] = m_ad[1]
     out[d + 24] = lyap

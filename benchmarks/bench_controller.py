@@ -81,11 +81,12 @@ def main() -> int:
     pairs = (pairs * (args.ticks // len(pairs) + 1))[: args.ticks]
     results: dict[str, dict[str, dict[str, float]]] = {}
     for name in ("mrac", "baseline"):
-        ctl = build_controller(name)
-        ctl.reset(pairs[0][0], pairs[0][1])
-        for est, sp in pairs[:200]:  # warm-up
-            ctl.update(est, sp)
-        results[f"controller_{name}"] = _time(ctl.update, pairs)
+        for fast in (False, True):  # the readable reference, then the compiled tick
+            ctl = build_controller(name, fast=fast)
+            ctl.reset(pairs[0][0], pairs[0][1])
+            for est, sp in pairs[:200]:  # warm-up
+                ctl.update(est, sp)
+            results[f"controller_{name}{'_fast' if fast else ''}"] = _time(ctl.update, pairs)
     geom = MixerGeometry.from_vehicle(load_vehicle())
     rng = np.random.default_rng(0)
     wrenches = [(np.array([11.0, 12.0, 0.0, 0.0]) + rng.normal(size=4) * 0.3,) for _ in pairs]
@@ -115,6 +116,11 @@ def main() -> int:
                 results[f"controller_{n}"][clock]["p99_us"] <= 500.0 for n in ("mrac", "baseline")
             )
             print(f"  target p99 <= 500 us ({clock} clock): {'met' if ok else 'NOT met'}")
+            ok = all(
+                results[f"controller_{n}_fast"][clock]["p99_us"] <= 100.0
+                for n in ("mrac", "baseline")
+            )
+            print(f"  target p99 <= 100 us, compiled ({clock} clock): {'met' if ok else 'NOT met'}")
     return 0
 
 

@@ -66,7 +66,34 @@ def bench_cli(controller: str | None, repeats: int = 3) -> None:
     )
 
 
-def bench_single_physics(seconds: float = 10.0) -> None:
+def bench_closed_loop(physics_rt: tuple[float, float], repeats: int = 3) -> None:
+    """The default controller (MRAC) at 100 Hz on 1 kHz physics, compiled and reference: the
+    loop's real-time factor (``SimResult.wall_s``, the loop only) and its ratio to the physics-only
+    rate measured just before; best of ``repeats`` runs (the machine is shared)."""
+    from flight.simulate import run_simulation
+
+    for fast in (True, False):
+        run_simulation("hover", fast_controller=fast)
+        best_wall, best_cpu, ticks = 0.0, 0.0, np.zeros(1)
+        for _ in range(repeats):
+            c0 = time.process_time()
+            r = run_simulation("hover", fast_controller=fast)
+            cpu = time.process_time() - c0
+            if r.sim_s / r.wall_s > best_wall:
+                best_wall, ticks = r.sim_s / r.wall_s, r.tick_us
+            best_cpu = max(best_cpu, r.sim_s / cpu)
+        label = "compiled" if fast else "reference"
+        print(
+            f"closed loop, default MRAC ({label}) at 100 Hz on 1 kHz physics: loop "
+            f"{best_wall:.1f} x real time by wall clock = {100 * best_wall / physics_rt[0]:.0f} % "
+            f"of physics only; whole run_simulation (set-up, loop, result) {best_cpu:.1f} x by "
+            f"CPU time = {100 * best_cpu / physics_rt[1]:.0f} % of physics only by CPU; tick p50 "
+            f"{np.percentile(ticks, 50):.1f} us, p99 {np.percentile(ticks, 99):.1f} us "
+            f"(target: >= 100 x and >= 60 %, p99 <= 100 us)"
+        )
+
+
+def bench_single_physics(seconds: float = 10.0) -> tuple[float, float]:
     """Physics alone (1 kHz RK4, wings + slipstream), inputs held: the kernel's own speed."""
     from flight.sim import Simulator
     from flight.types import ActuatorInputs
@@ -81,6 +108,7 @@ def bench_single_physics(seconds: float = 10.0) -> None:
         f"({wall / (seconds * 1000) * 1e6:.1f} us per 1 kHz RK4 step), "
         f"{seconds / cpu:.0f} x by CPU time ({cpu / (seconds * 1000) * 1e6:.1f} us)"
     )
+    return seconds / wall, seconds / cpu
 
 
 def bench_batch(n: int = 100, seconds: float = 5.0, rate_hz: float = 100.0) -> None:
@@ -112,7 +140,8 @@ def main() -> None:
         __import__("flight.types", fromlist=["ActuatorInputs"]).ActuatorInputs.zero(), 0.01
     )
     print(f"import + kernel load/compile: {time.perf_counter() - t0:.1f} s")
-    bench_single_physics()
+    physics_rt = bench_single_physics()
+    bench_closed_loop(physics_rt)
     for controller in ("cascaded", None):  # the simulator's own controller, then the default
         bench_loop_cpu(controller)
         bench_cli(controller)

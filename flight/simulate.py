@@ -320,7 +320,8 @@ def _fly(
 ) -> SimResult:
     dt = 1.0 / rate_hz
     extent_m = float(getattr(traj, "extent_m", 0.0))  # long profiles (transition)
-    n_ticks = int(math.floor((traj.duration_s + extra_s) / dt + 1e-9)) + 1
+    duration_s = traj.duration_s  # a property of some trajectories: read once, not per tick
+    n_ticks = int(math.floor((duration_s + extra_s) / dt + 1e-9)) + 1
     states: list[Array] = []
     rows: list[tuple[float, ...]] = []
     motors: list[Array] = []
@@ -334,7 +335,7 @@ def _fly(
     for i in range(n_ticks):
         t = i * dt
         est = sim.estimate()
-        sp = traj.sample(min(t, traj.duration_s))
+        sp = traj.sample(min(t, duration_s))
         t0 = time.perf_counter_ns()
         try:
             out = ctrl.update(est, sp)
@@ -375,7 +376,7 @@ def _fly(
             sim.apply_model_error(t)
         sim.step(out.inputs, dt)
         if progress is not None and i % 100 == 0:
-            progress(t, traj.duration_s + extra_s)
+            progress(t, duration_s + extra_s)
     sim.step(ActuatorInputs.zero(), 0.0)  # safe state: motors stopped
     wall = time.perf_counter() - wall0
     xs = np.array(states).reshape(len(states), NX)

@@ -111,3 +111,19 @@ def test_help_imports_no_heavy_library(command: list[str]) -> None:
     assert "qrbp.commands." + command[0] in mods  # the command module itself was loaded
     for heavy in ("control", "matplotlib", "scipy.stats", "scipy.signal", "pandas"):
         assert heavy not in mods, f"qrbp {' '.join(command)} imported {heavy}"
+
+
+def test_diagnostic_table_equals_the_per_key_collection() -> None:
+    from flight.simulate import _diagnostic_arrays
+
+    rows = [{"b": float(i), "a": 2.0 * i, "mode": 2.0} for i in range(5)]
+    table = _diagnostic_arrays(rows)
+    assert list(table) == ["a", "b", "mode"]
+    np.testing.assert_array_equal(table["a"], [0, 2, 4, 6, 8])
+    np.testing.assert_array_equal(table["b"], [0, 1, 2, 3, 4])
+    # rows with different keys or non-float values take the general path: NaN where missing
+    mixed = [{"a": 1.0}, {"a": 2.0, "b": 3}, {"a": 3.0, "c": "text"}]
+    out = _diagnostic_arrays(mixed)
+    assert list(out) == ["a", "b"]
+    np.testing.assert_array_equal(out["a"], [1.0, 2.0, 3.0])
+    assert np.isnan(out["b"][0]) and out["b"][1] == 3.0 and np.isnan(out["b"][2])

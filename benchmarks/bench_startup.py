@@ -39,7 +39,7 @@ COMMANDS: dict[str, tuple[list[str], str | None]] = {
 # to report the wall-clock time of its first progress call (after the first controller tick and
 # its physics step). Wrapped before qrbp.commands.simulate binds the name.
 FIRST_TICK_CHILD = """
-import sys, time
+import resource, sys, time
 import flight.simulate as fs
 _run = fs.run_simulation
 def run_simulation(*a, **kw):
@@ -48,7 +48,9 @@ def run_simulation(*a, **kw):
     def progress(t, total):
         if not seen:
             seen.append(1)
-            print(f"FIRST_TICK {time.time():.6f}", file=sys.stderr, flush=True)
+            r = resource.getrusage(resource.RUSAGE_SELF)
+            print(f"FIRST_TICK {time.time():.6f} {r.ru_utime + r.ru_stime:.6f}", file=sys.stderr,
+                  flush=True)
         if inner is not None:
             inner(t, total)
     kw["progress"] = progress
@@ -105,15 +107,17 @@ def import_time(module: str, n: int) -> float:
     return statistics.median(times)
 
 
-def first_tick(args: list[str], n: int) -> float:
-    """Median time from launching the process to the end of the first controller tick."""
-    times = []
+def first_tick(args: list[str], n: int) -> tuple[float, float]:
+    """Medians of the wall time from launching the process to the end of the first controller
+    tick, and of the process's CPU time until then."""
+    times, cpus = [], []
     for _ in range(n):
         t0 = time.time()
         _, _, err = _run([sys.executable, "-c", FIRST_TICK_CHILD, *args])
         line = next(ln for ln in err.splitlines() if ln.startswith("FIRST_TICK "))
         times.append(float(line.split()[1]) - t0)
-    return statistics.median(times)
+        cpus.append(float(line.split()[2]))
+    return statistics.median(times), statistics.median(cpus)
 
 
 def main() -> int:
@@ -135,7 +139,7 @@ def main() -> int:
         if module is not None:
             row["import_s"] = import_time(module, a.n)
         if args[0] == "simulate":
-            row["first_tick_s"] = first_tick(args, a.n)
+            row["first_tick_s"], row["first_tick_cpu_s"] = first_tick(args, a.n)
         rows[label] = {k: round(v, 3) for k, v in row.items()}
     report["commands"] = rows
     report["loadavg_1min_end"] = round(os.getloadavg()[0], 2)
@@ -152,7 +156,10 @@ def main() -> int:
         if "import_s" in row:
             parts.append(f"import of the command module {row['import_s']:.3f} s")
         if "first_tick_s" in row:
-            parts.append(f"first controller tick at {row['first_tick_s']:.3f} s")
+            parts.append(
+                f"first controller tick at {row['first_tick_s']:.3f} s wall, "
+                f"{row['first_tick_cpu_s']:.3f} s CPU"
+            )
         print(f"  {label}: " + "; ".join(parts))
     sim = rows["qrbp simulate --profile hover --json"]
     print(

@@ -134,7 +134,10 @@ def build_controller(
         rate_hz=float(rate_hz),
     )
     if fast:
-        from flight.control.fast import FastMracController
+        from flight.control.fast import FastMracController, NotCompilable
 
-        return FastMracController(params, name)
+        try:
+            return FastMracController(params, name)
+        except NotCompilable:  # same outputs from the reference, only slower
+            pass
     return MracController(params, name)

@@ -168,3 +168,17 @@ def test_simulate_flies_the_compiled_controller_by_default(
     np.testing.assert_allclose(fast.inputs_u, ref.inputs_u, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(fast.pos_ned_m, ref.pos_ned_m, rtol=1e-9, atol=1e-12)
     assert fast.diagnostics.keys() == ref.diagnostics.keys()
+
+
+def test_parameters_the_kernel_cannot_hold_give_the_reference() -> None:
+    import dataclasses
+
+    from flight.control.calibration_file import load_calibration
+
+    cal = load_calibration()
+    m = cal.maps["U1"]
+    long_map = dataclasses.replace(m, coefficients=(*m.coefficients, *([0.0] * 9)))
+    wide = dataclasses.replace(cal, maps={**cal.maps, "U1": long_map})
+    ctl = build_controller(fast=True, calibration=wide)
+    assert type(ctl).__name__ == "MracController"
+    assert isinstance(build_controller(fast=True), FastMracController)

@@ -71,6 +71,11 @@ _FLAG_NAMES = (
 _BIPLANE_REGRESSOR = {"off": 0.0, "bias": 1.0, "full": 2.0}
 
 
+class NotCompilable(ValueError):
+    """Parameters the kernel's fixed layout cannot hold (e.g. a thrust map of more than
+    ``MAX_COEFS`` terms): :func:`flight.control.build_controller` then gives the reference."""
+
+
 def _robust(robust: Any) -> list[float]:
     return [
         float(robust.projection),
@@ -87,7 +92,7 @@ def _robust(robust: Any) -> list[float]:
 def _put(p: Vec, offset: int, values: Any, size: int) -> None:
     flat = np.asarray(values, dtype=np.float64).ravel()
     if flat.size != size:
-        raise ValueError(f"fast controller: expected {size} values at {offset}, got {flat.size}")
+        raise NotCompilable(f"expected {size} values at offset {offset}, got {flat.size}")
     p[offset : offset + size] = flat
 
 
@@ -154,7 +159,7 @@ def pack_params(params: ref.ControllerParams) -> Vec:
         _put(p, offset, [rl.k_p_phi, rl.k_d_phi, rl.k_p_psi, rl.k_d_psi], 4)
         _put(p, offset + 4, rl.a_dyn_ref, 4)
     if long.k_x.shape != (3, 9) or long.n_regressor != 7:
-        raise ValueError(f"fast controller: longitudinal K_x {long.k_x.shape} is not (3, 9)")
+        raise NotCompilable(f"longitudinal K_x {long.k_x.shape} is not (3, 9)")
     _put(p, k.P_KX, long.k_x, 27)
     _put(p, k.P_AREF, long.a_ref, 81)
     _put(p, k.P_C, long.c, 27)
@@ -182,7 +187,7 @@ def pack_params(params: ref.ControllerParams) -> Vec:
         m = params.calibration.maps[name]
         coefs = tuple(float(c) for c in m.coefficients)
         if len(coefs) > k.MAX_COEFS:
-            raise ValueError(f"fast controller: map {name} has more than {k.MAX_COEFS} terms")
+            raise NotCompilable(f"map {name} has more than {k.MAX_COEFS} terms")
         o = k.P_MAPS + i * k.MAP_STRIDE
         lo, hi = m.domain
         p[o], p[o + 1], p[o + 2] = lo, hi, len(coefs)

@@ -64,7 +64,7 @@ REFUSALS = [
     ("bench fixture --out", "runs/f/metrics.json",
      ["bench", "fixture", "step-roll", "--connect", "sim:", "--out", "runs/f"]),
     ("bench fixture --sweep --out", "runs/s/sweep.jsonl",
-     ["bench", "fixture", "step-roll", "--connect", "sim:", "--sweep", "kp_roll=1,2",
+     ["bench", "fixture", "step-roll", "--connect", "sim:", "--sweep", "scale=1,2",
       "--out", "runs/s"]),
     ("bench fixture compare --out", "cmp/compare.html",
      ["bench", "fixture", "compare", "a.json", "b.json", "--out", "cmp"]),
@@ -296,3 +296,25 @@ def umask() -> int:
     from flight.atomic_write import current_umask
 
     return current_umask()
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["bench", "fixture", "step-roll", "--connect", "tcp:127.0.0.1:1", "--out", "runs/f"],
+         "needs an explicit --arm"),
+        (["bench", "fixture", "step-roll", "--connect", "tcp:127.0.0.1:1", "--sweep",
+          "scale=1,2", "--out", "runs/f"], "needs an explicit --arm"),
+        (["bench", "fixture", "step-roll", "--connect", "tcp:127.0.0.1:1", "--arm",
+          "--out", "runs/f"], "127.0.0.1:1"),
+    ],
+)  # fmt: skip
+def test_a_fixture_run_that_fails_to_start_leaves_nothing_behind(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+    argv: list[str], expected: str,
+) -> None:  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    for _attempt in range(2):
+        code, _, err = run(argv, capsys)
+        assert code == 2 and expected in err, err
+        assert not (tmp_path / "runs/f").exists()

@@ -95,6 +95,10 @@ def run(args: argparse.Namespace) -> int:
     check_bind(args.host, args.token)  # before the heavy imports: a refusal is instant
     port = check_port(args.host, args.port)
     config = station_config(args)  # the controller choice checked before anything starts
+    if not args.no_record:
+        from flight.outputs import check_folder
+
+        check_folder(args.record_dir, option="--record-dir", what="flight logs", resume=True)
     from flight.errors import LinkError
     from groundstation.panels.app import GcsServer
     from groundstation.services.station import Station

@@ -266,6 +266,7 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
 def check_outputs(args: argparse.Namespace) -> None:
     """Refuse, before anything is simulated, outputs that would not be written, or would replace
     an existing file without ``--overwrite`` (:mod:`flight.outputs`)."""
+    from flight.log.simulation import SUFFIXES
     from flight.outputs import check_file
 
     mode = next(
@@ -283,7 +284,7 @@ def check_outputs(args: argparse.Namespace) -> None:
             f"--plot {args.plot}: {mode} draws no figure; --plot goes with one flight or --suite"
         )
     if args.out is not None:
-        check_file(args.out, option="--out", what="time history", suffixes=(".csv", ".mcap"),
+        check_file(args.out, option="--out", what="time history", suffixes=SUFFIXES,
                    overwrite=args.overwrite)  # fmt: skip
     plot = args.plot if args.plot is not None or not args.suite else suite_plot(args)
     if plot is not None:

@@ -21,6 +21,7 @@ from numpy.typing import NDArray  # noqa: E402
 
 from bench.fitting.maps import StandFit  # noqa: E402
 from bench.fitting.polymap import THESIS_MAPS  # noqa: E402
+from flight.atomic_write import atomic_path  # noqa: E402
 
 TITLES = {
     "U1": "(a) T to U1 (Alg. 4.2.1, eq. 4.3)",
@@ -66,9 +67,11 @@ def plot_maps(fit: StandFit, path: Path, title: str = "") -> Path:
         fig.suptitle(title)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(path, suffix=path.suffix) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -119,7 +122,9 @@ def plot_manufacturer(
     ax.legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(path, suffix=path.suffix) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
     return path

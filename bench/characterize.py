@@ -138,7 +138,7 @@ def check_run(run: StandRun) -> None:
     if not run.sim and not run.connect:
         raise ConfigError("give --connect URL (vehicle) or --connect sim: (simulated stand)")
     check_folder(run.out, option="--out", what="run folder", overwrite=run.overwrite,
-                 resume=run.resume)  # fmt: skip
+                 resume=run.resume, writes=(*RUN_FILES, "run.*.mcap"))  # fmt: skip
 
 
 def _clear_run_folder(out: Path) -> None:

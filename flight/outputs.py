@@ -80,17 +80,27 @@ def check_folder(
     what: str,
     overwrite: bool = False,
     resume: bool = False,
+    writes: Sequence[str] | None = None,
 ) -> Path:
-    """Refuse an output folder that exists with something in it (unless ``overwrite`` or
-    ``resume``), is a file, or cannot be created; returns it (not created here)."""
+    """Refuse an output folder that holds an earlier result (unless ``overwrite`` or
+    ``resume``), is a file, or cannot be created; returns it (not created here).
+
+    ``writes``: glob patterns of what the command writes into the folder; the folder is refused
+    when one of them matches (other files in it are left alone and do not matter). Without it,
+    a folder with anything in it is refused.
+    """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ConfigError(f"{option} {path}: is a file; expected a folder for the {what}")
     if path.is_dir():
-        if not (overwrite or resume) and any(path.iterdir()):
+        if writes is None:
+            earlier = next(iter(sorted(path.iterdir())), None)
+        else:
+            earlier = next((m for pattern in writes for m in sorted(path.glob(pattern))), None)
+        if not (overwrite or resume) and earlier is not None:
             raise ConfigError(
-                f"{option} {path}: the {what} already exists and is not empty; "
-                "give --overwrite to replace what it holds, or another folder"
+                f"{option} {path}: the {what} already holds a result ({earlier.name}); "
+                "give --overwrite to replace it, or another folder"
             )
         _check_writable_folder(path, option, path, create=False)
     else:

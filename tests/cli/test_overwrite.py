@@ -143,7 +143,7 @@ def test_a_refused_run_folder_names_resume_or_overwrite_and_resume_is_not_refuse
     plant(tmp_path / "runs/a/journal.jsonl")
     argv = ["bench", "thrust", "--connect", "sim:", "--fast", "--out", "runs/a"]
     code, _, err = run(argv, capsys)
-    assert code == 2 and "runs/a: the run folder already exists and is not empty" in err
+    assert code == 2 and "runs/a: the run folder already holds a result (journal.jsonl)" in err
     # --resume goes past the folder check to the journal, which is not a journal
     code, _, err = run([*argv, "--resume"], capsys)
     assert code == 2 and "journal runs/a/journal.jsonl" in err, err
@@ -318,3 +318,21 @@ def test_a_fixture_run_that_fails_to_start_leaves_nothing_behind(
         code, _, err = run(argv, capsys)
         assert code == 2 and expected in err, err
         assert not (tmp_path / "runs/f").exists()
+
+
+def test_a_run_folder_may_hold_other_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Only an earlier result is refused: an input kept in the output folder (a gain file) is
+    not one, and stays."""
+    monkeypatch.chdir(tmp_path)
+    gains = tmp_path / "runs/f/gains.toml"
+    gains.parent.mkdir(parents=True)
+    gains.write_text("scale = 1.0\n")
+    argv = ["bench", "fixture", "step-roll", "--connect", "sim:", "--duration", "1",
+            "--no-report", "--gains", str(gains), "--out", "runs/f", "--json"]  # fmt: skip
+    code, out, err = run(argv, capsys)
+    assert code == 0, err[-2000:]
+    assert (tmp_path / "runs/f/metrics.json").is_file() and gains.read_text() == "scale = 1.0\n"
+    code, _, err = run(argv, capsys)  # now it holds a result
+    assert code == 2 and "runs/f: the fixture run folder already holds a result" in err, err

@@ -336,3 +336,25 @@ def test_a_run_folder_may_hold_other_files(
     assert (tmp_path / "runs/f/metrics.json").is_file() and gains.read_text() == "scale = 1.0\n"
     code, _, err = run(argv, capsys)  # now it holds a result
     assert code == 2 and "runs/f: the fixture run folder already holds a result" in err, err
+
+
+def test_the_ground_station_logs_into_the_same_folder_and_checks_it_at_start(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from flight.outputs import logs_dir
+    from groundstation.services.recording import RecordingControl
+    from groundstation.services.station import StationConfig
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("QRBP_LOG_DIR", str(tmp_path / "flightlogs"))
+    assert StationConfig().record_dir == logs_dir() == tmp_path / "flightlogs"
+    rec = RecordingControl(logs_dir())
+    rec.open("hover", {}, {})
+    path = rec.close()
+    assert path is not None and path.parent == tmp_path / "flightlogs"
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d{6}Z-hover\.mcap", path.name), path.name
+    plant(tmp_path / "afile")
+    code, _, err = run(
+        ["gcs", "--port", "0", "--record-dir", "afile/x", "--exit-after", "1"], capsys
+    )
+    assert code == 2 and err == "qrbp: error: --record-dir afile/x: afile is not a folder\n"

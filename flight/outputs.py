@@ -6,9 +6,10 @@ through one of these checks before the command connects, simulates or spins anyt
 - :func:`check_file`: the name ends with one of the extensions the writer writes (``fly --out x.csv``
   is refused: the flight log is MCAP), the folder exists and is writable, the path is no folder
   and no device, and an existing file is refused unless ``overwrite`` (``--overwrite``).
-- :func:`check_folder`: a run folder (or export folder) that exists and is not empty is refused
-  unless ``overwrite`` (or the command continues it, ``--resume``); its nearest existing parent
-  must be a writable folder (missing folders are created).
+- :func:`check_folder`: a run folder that holds an earlier result (one of the files the command
+  writes there), or an export folder with anything in it, is refused unless ``overwrite`` (or
+  the command continues it, ``--resume``); its nearest existing parent must be a writable folder
+  (missing folders are created).
 - :func:`time_named`: the default name of a log kept for every armed flight,
   ``logs/2026-12-21T201500Z-hover.mcap`` (:func:`logs_dir`), never an existing one.
 - :func:`keep_previous`: versioning of files kept at a fixed name (a cell's calibration): the

@@ -64,7 +64,7 @@ REFUSALS = [
     ("bench fixture --out", "runs/f/metrics.json",
      ["bench", "fixture", "step-roll", "--connect", "sim:", "--out", "runs/f"]),
     ("bench fixture --sweep --out", "runs/s/sweep.jsonl",
-     ["bench", "fixture", "step-roll", "--connect", "sim:", "--sweep", "kp_roll=1,2",
+     ["bench", "fixture", "step-roll", "--connect", "sim:", "--sweep", "scale=1,2",
       "--out", "runs/s"]),
     ("bench fixture compare --out", "cmp/compare.html",
      ["bench", "fixture", "compare", "a.json", "b.json", "--out", "cmp"]),
@@ -143,7 +143,7 @@ def test_a_refused_run_folder_names_resume_or_overwrite_and_resume_is_not_refuse
     plant(tmp_path / "runs/a/journal.jsonl")
     argv = ["bench", "thrust", "--connect", "sim:", "--fast", "--out", "runs/a"]
     code, _, err = run(argv, capsys)
-    assert code == 2 and "runs/a: the run folder already exists and is not empty" in err
+    assert code == 2 and "runs/a: the run folder already holds a result (journal.jsonl)" in err
     # --resume goes past the folder check to the journal, which is not a journal
     code, _, err = run([*argv, "--resume"], capsys)
     assert code == 2 and "journal runs/a/journal.jsonl" in err, err
@@ -296,3 +296,65 @@ def umask() -> int:
     from flight.atomic_write import current_umask
 
     return current_umask()
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["bench", "fixture", "step-roll", "--connect", "tcp:127.0.0.1:1", "--out", "runs/f"],
+         "needs an explicit --arm"),
+        (["bench", "fixture", "step-roll", "--connect", "tcp:127.0.0.1:1", "--sweep",
+          "scale=1,2", "--out", "runs/f"], "needs an explicit --arm"),
+        (["bench", "fixture", "step-roll", "--connect", "tcp:127.0.0.1:1", "--arm",
+          "--out", "runs/f"], "127.0.0.1:1"),
+    ],
+)  # fmt: skip
+def test_a_fixture_run_that_fails_to_start_leaves_nothing_behind(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+    argv: list[str], expected: str,
+) -> None:  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    for _attempt in range(2):
+        code, _, err = run(argv, capsys)
+        assert code == 2 and expected in err, err
+        assert not (tmp_path / "runs/f").exists()
+
+
+def test_a_run_folder_may_hold_other_files(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Only an earlier result is refused: an input kept in the output folder (a gain file) is
+    not one, and stays."""
+    monkeypatch.chdir(tmp_path)
+    gains = tmp_path / "runs/f/gains.toml"
+    gains.parent.mkdir(parents=True)
+    gains.write_text("scale = 1.0\n")
+    argv = ["bench", "fixture", "step-roll", "--connect", "sim:", "--duration", "1",
+            "--no-report", "--gains", str(gains), "--out", "runs/f", "--json"]  # fmt: skip
+    code, out, err = run(argv, capsys)
+    assert code == 0, err[-2000:]
+    assert (tmp_path / "runs/f/metrics.json").is_file() and gains.read_text() == "scale = 1.0\n"
+    code, _, err = run(argv, capsys)  # now it holds a result
+    assert code == 2 and "runs/f: the fixture run folder already holds a result" in err, err
+
+
+def test_the_ground_station_logs_into_the_same_folder_and_checks_it_at_start(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from flight.outputs import logs_dir
+    from groundstation.services.recording import RecordingControl
+    from groundstation.services.station import StationConfig
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("QRBP_LOG_DIR", str(tmp_path / "flightlogs"))
+    assert StationConfig().record_dir == logs_dir() == tmp_path / "flightlogs"
+    rec = RecordingControl(logs_dir())
+    rec.open("hover", {}, {})
+    path = rec.close()
+    assert path is not None and path.parent == tmp_path / "flightlogs"
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d{6}Z-hover\.mcap", path.name), path.name
+    plant(tmp_path / "afile")
+    code, _, err = run(
+        ["gcs", "--port", "0", "--record-dir", "afile/x", "--exit-after", "1"], capsys
+    )
+    assert code == 2 and err == "qrbp: error: --record-dir afile/x: afile is not a folder\n"

@@ -36,16 +36,16 @@ EPILOG = """\
 examples:
   qrbp bench dry-run characterize --rig thesis-lever     list the steps and the predicted duration
   qrbp bench characterize --connect sim: --fast --out runs/a   full characterization, simulated
-  qrbp bench characterize --connect sim: --fast --out runs/a --json   (sim: needs no --arm)
-  qrbp bench thrust --connect udpin:0.0.0.0:14540 --can socketcand:127.0.0.1:29536/can0 --arm
+  qrbp bench characterize --connect sim: --fast --out runs/b --json   (sim: needs no --arm)
   qrbp bench characterize --connect sim: --fast --out runs/a --resume   continue an interrupted run
-  qrbp bench fit runs/a/run.mcap                           refit from a run log
+  qrbp bench fit runs/a/run.mcap --out runs/a-refit        refit from a run log
   qrbp bench tare --can sim:                               zero the (simulated) cells
-  qrbp bench calibrate r1-thrust --masses 0,0.2,0.5,1.0    known-weight calibration of one cell
+  qrbp bench calibrate r1-thrust --masses 0,0.2,0.5,1.0 --can sim:   known-weight calibration
   qrbp bench fixture --help                                attitude fixtures (Ch. 4.3)
+  qrbp bench thrust --connect udpin:0.0.0.0:14540 --can socketcand:192.168.1.20:29536/can0 --arm   (hardware)
 
-With two processes, as with hardware:
-  qrbp sim --stand thrust --can socketcand:127.0.0.1:29536   (simulated vehicle + cells)
+With two processes, as with hardware (the first in the background):
+  qrbp sim --stand thrust --can socketcand:127.0.0.1:29536 &   (simulated vehicle + cells)
   qrbp bench characterize --connect udpin:127.0.0.1:14540 --can socketcand:127.0.0.1:29536/can0 --arm
 """
 

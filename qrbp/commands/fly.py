@@ -30,10 +30,10 @@ examples:
   qrbp fly --arm --profile forward --out forward.mcap
   qrbp fly --arm --trajectory tests/data/acsl_trajectories/takeoff_1meter.json --rate-hz 200
   qrbp sim &  qrbp fly --connect udpin:0.0.0.0:14540 --arm     a separate simulated vehicle
-  qrbp fly --connect /dev/ttyACM0:921600                        checks only; add --arm to fly
-  qrbp fly --arm --connect udpin:0.0.0.0:14540 --realtime-priority 50   SCHED_FIFO loop (root)
+  qrbp fly --connect /dev/ttyACM0:921600          checks only; add --arm to fly (hardware)
+  qrbp fly --arm --connect udpin:0.0.0.0:14540 --realtime-priority 50   SCHED_FIFO (hardware)
   qrbp sim --dds-domain 7 &  qrbp fly --connect dds:7 --arm    PX4 v1.15 over uXRCE-DDS
-  qrbp fly --connect dds:0?ns=/px4_1 --setpoints motors --arm  direct motors (THR_MDL_FAC 0)
+  qrbp fly --connect dds:0?ns=/px4_1 --setpoints motors --arm  direct motors (hardware)
 
 Without --arm the command connects, runs the pre-flight checks and stops: arming is always an
 explicit decision. Exit codes: 0 landed and disarmed; 1 the flight was aborted (outputs zeroed,

@@ -16,8 +16,8 @@ examples:
   qrbp gcs                                  simulated vehicle, http://127.0.0.1:8080
   qrbp gcs --port 0                         any free port (the URL printed says which)
   qrbp gcs --stand gimbal-long              simulated vehicle on the longitudinal gimbal
-  qrbp gcs --connect udpin:0.0.0.0:14540    a real vehicle (or PX4 SITL)
-  qrbp gcs --host 0.0.0.0 --token S3CRET-42 reachable on the LAN; browsers must enter the token
+  qrbp gcs --connect udpin:0.0.0.0:14540    a real vehicle or PX4 SITL (hardware)
+  qrbp gcs --host 0.0.0.0 --token S3CRET-42  reachable on the LAN; browsers enter the token (LAN)
 
 In the page: take control, load a trajectory (upload a CSV / .plan / lab JSON or add the hover or
 forward profile), 'Use for flight', then Control: Arm (confirm), Start; Hold, Land, Stop as needed.

@@ -10,9 +10,9 @@ from qrbp.commands import options
 
 EPILOG = """\
 examples:
-  qrbp link check dds:0                      topics seen on DDS domain 0, their rates and types
-  qrbp link check 'dds:0?ns=/px4_1&px4=1.16' a namespaced PX4 v1.16 (versioned topic names)
-  qrbp link check 'dds:0?iface=eth0' --json  on the companion computer's network interface
+  qrbp link check dds:0                       topics seen on DDS domain 0, rates, types (hardware)
+  qrbp link check 'dds:0?ns=/px4_1&px4=1.16'  a namespaced PX4 v1.16, versioned names (hardware)
+  qrbp link check 'dds:0?iface=eth0' --json   on the companion computer's interface (hardware)
 
 Exit code 0 when everything qrbp needs is visible, 1 when something is missing (listed).
 """

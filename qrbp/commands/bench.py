@@ -44,7 +44,8 @@ examples:
   qrbp bench fixture --help                                attitude fixtures (Ch. 4.3)
   qrbp bench thrust --connect udpin:0.0.0.0:14540 --can socketcand:192.168.1.20:29536/can0 --arm   (hardware)
 
-With two processes, as with hardware (the first in the background):
+(hardware): needs the real stand. With two processes, as with hardware (the first in the
+background):
   qrbp sim --stand thrust --can socketcand:127.0.0.1:29536 &   (simulated vehicle + cells)
   qrbp bench characterize --connect udpin:127.0.0.1:14540 --can socketcand:127.0.0.1:29536/can0 --arm
 """

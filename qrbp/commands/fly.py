@@ -35,7 +35,7 @@ examples:
   qrbp sim --dds-domain 7 &  qrbp fly --connect dds:7 --arm    PX4 v1.15 over uXRCE-DDS
   qrbp fly --connect dds:0?ns=/px4_1 --setpoints motors --arm  direct motors (hardware)
 
-Without --arm the command connects, runs the pre-flight checks and stops: arming is always an
+Examples marked (hardware) need a real vehicle. Without --arm the command connects, runs the pre-flight checks and stops: arming is always an
 explicit decision. Exit codes: 0 landed and disarmed; 1 the flight was aborted (outputs zeroed,
 disarmed; the reason is printed); 2 bad input or refused (nothing flown); 130 Ctrl-C.
 """

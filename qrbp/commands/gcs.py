@@ -19,6 +19,7 @@ examples:
   qrbp gcs --connect udpin:0.0.0.0:14540    a real vehicle or PX4 SITL (hardware)
   qrbp gcs --host 0.0.0.0 --token S3CRET-42  reachable on the LAN; browsers enter the token (LAN)
 
+(hardware): needs a real vehicle or PX4 SITL; (LAN): serves beyond this computer.
 In the page: take control, load a trajectory (upload a CSV / .plan / lab JSON or add the hover or
 forward profile), 'Use for flight', then Control: Arm (confirm), Start; Hold, Land, Stop as needed.
 EMERGENCY STOP is always at the top. Other browsers watch until the holder releases control.
@@ -26,6 +27,8 @@ EMERGENCY STOP is always at the top. Other browsers watch until the holder relea
 
 
 def register(parser: argparse.ArgumentParser) -> None:
+    from groundstation.services.access import DEFAULT_PORT
+
     parser.formatter_class = options.HelpFormatter
     parser.epilog = EPILOG
     server = parser.add_argument_group("web server")
@@ -39,8 +42,8 @@ def register(parser: argparse.ArgumentParser) -> None:
         "--port",
         type=options.Port(),
         default=None,
-        help="HTTP port, 1..65535, refused when busy; 0: any free port; default 8080, or the next "
-        "free one when 8080 is busy (the URL printed says which)",
+        help=f"HTTP port, 1..65535, refused when busy; 0: any free port; default {DEFAULT_PORT}, "
+        f"or the next free one when {DEFAULT_PORT} is busy (the URL printed says which)",
     )
     server.add_argument(
         "--token",

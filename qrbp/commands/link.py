@@ -14,6 +14,7 @@ examples:
   qrbp link check 'dds:0?ns=/px4_1&px4=1.16'  a namespaced PX4 v1.16, versioned names (hardware)
   qrbp link check 'dds:0?iface=eth0' --json   on the companion computer's interface (hardware)
 
+(hardware): needs PX4 and its uXRCE-DDS agent on the network.
 Exit code 0 when everything qrbp needs is visible, 1 when something is missing (listed).
 """
 

@@ -32,12 +32,32 @@ def plant(path: Path) -> Path:
     return path
 
 
+INPUTS = {
+    "runs/a/run.mcap": b"\x89MCAP0\r\n",  # the magic a stand log starts with; never read further
+    "a.json": b"{}\n",
+    "b.json": b"{}\n",
+}
+"""Inputs a refused command names; they must exist (inputs are checked while parsing, before the
+outputs), and the refusal comes before they are read."""
+
+
+def plant_inputs(folder: Path, argv: list[str]) -> None:
+    for name, data in INPUTS.items():
+        if name in argv:
+            (folder / name).parent.mkdir(parents=True, exist_ok=True)
+            (folder / name).write_bytes(data)
+
+
 def untouched(path: Path) -> bool:
     return path.read_bytes() == OLD and path.stat().st_mtime == OLD_MTIME
 
 
 def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    code = qrbp_main(argv)
+    """Exit code, stdout, stderr; a value refused while parsing exits through argparse."""
+    try:
+        code = qrbp_main(argv)
+    except SystemExit as exc:
+        code = int(exc.code or 0)
     captured = capsys.readouterr()
     return code, captured.out, captured.err
 
@@ -85,6 +105,7 @@ def test_an_existing_output_is_refused_before_anything_runs(
     planted: str, argv: list[str],
 ) -> None:  # fmt: skip
     monkeypatch.chdir(tmp_path)
+    plant_inputs(tmp_path, argv)
     target = plant(tmp_path / planted)
     before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
     code, out, err = run(argv, capsys)
@@ -101,17 +122,17 @@ def test_an_existing_output_is_refused_before_anything_runs(
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
-        (["fly", "--arm", "--out", "x.csv"], "--out x.csv: the flight log is written as .mcap"),
-        (["fly", "--arm", "--out", "x"], "--out x: the flight log is written as .mcap; got no"),
-        (["simulate", "--out", "x.txt"], "--out x.txt: the time history is written as .csv or .mcap"),
-        (["simulate", "--plot", "x.jpg"], "--plot x.jpg: the plot is written as .png"),
-        (["log", "plot", str(ULOG), "--out", "x.pdf"], "the plot is written as .png or .html"),
-        (["plan", "explore", "--map", "office", "--out", "t.csv"], "is written as .json"),
+        (["fly", "--arm", "--out", "x.csv"], "--out x.csv: expected a .mcap file name"),
+        (["fly", "--arm", "--out", "x"], "--out x: expected a .mcap file name"),
+        (["simulate", "--out", "x.txt"], "--out x.txt: expected a .csv or .mcap file name"),
+        (["simulate", "--plot", "x.jpg"], "--plot x.jpg: expected a .png file name"),
+        (["log", "plot", str(ULOG), "--out", "x.pdf"], "--out x.pdf: expected a .png or .html file name"),
+        (["plan", "explore", "--map", "office", "--out", "t.csv"], "--out t.csv: expected a .json file name"),
         (["fly", "--arm", "--out", "/nonexistent/x.mcap"],
-         "--out /nonexistent/x.mcap: the folder /nonexistent does not exist"),
-        (["simulate", "--out", "/nonexistent/h.csv"], "the folder /nonexistent does not exist"),
-        (["fly", "--arm", "--out", "/dev/null"], "--out /dev/null: the flight log is written as"),
-        (["fly", "--arm", "--out", "sub.mcap"], "--out sub.mcap: is a folder"),
+         "--out /nonexistent/x.mcap: no folder /nonexistent"),
+        (["simulate", "--out", "/nonexistent/h.csv"], "--out /nonexistent/h.csv: no folder /nonexistent"),
+        (["fly", "--arm", "--out", "/dev/null"], "--out /dev/null: expected a .mcap file name"),
+        (["fly", "--arm", "--out", "sub.mcap"], "--out sub.mcap: is a folder; expected a file name"),
         (["fly", "--arm", "--no-log", "--out", "x.mcap"], "--no-log and --out: give one of them"),
         (["simulate", "--monte-carlo", "3", "--out", "mc.csv", "--plot", "mc.png"],
          "--out mc.csv: --monte-carlo writes no time history"),
@@ -131,7 +152,7 @@ def test_an_output_that_would_not_be_written_as_asked_is_refused_at_start(
     (tmp_path / "sub.mcap").mkdir()
     code, out, err = run(argv, capsys)
     assert code == 2 and out == ""
-    assert err.startswith("qrbp: error: ") and err.count("\n") == 1, err
+    assert re.match(r"qrbp( [a-z]+)*: error: ", err) and err.count("\n") == 1, err
     assert expected in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sub.mcap"]
 

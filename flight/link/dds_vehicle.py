@@ -48,7 +48,7 @@ from flight.link.errors import CommandDenied
 from flight.link.geo import estimate_from_wire, quat_to_rotation
 from flight.link.telemetry_common import Subscribers, wait_for_state
 from flight.link.urls import LinkUrl, parse_url
-from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry, Vehicle
+from flight.link.vehicle import FlightMode, Health, MissionItem, ParamInfo, Telemetry, Vehicle
 from flight.types import ActuatorInputs
 
 COMMAND_RETRY_S = 0.5
@@ -108,7 +108,8 @@ class DdsVehicle:
         self._send_lock = threading.Lock()
         self._mavlink: Any = None
         self._lock = threading.Lock()
-        self._subscribers = Subscribers()
+        self._subscribers: Subscribers[Telemetry] = Subscribers()
+        self._topic_listeners: Subscribers[tuple[str, Any]] = Subscribers()
         self._acks: deque[Any] = deque(maxlen=32)
         self._ack_event = threading.Condition(self._lock)
         self._status: Any = None
@@ -148,10 +149,13 @@ class DdsVehicle:
             o.domain_id, px4_version=o.px4_version, namespace=o.namespace, interface=o.interface
         )
         try:
-            node.reader("vehicle_odometry", CLIENT_READER_QOS, self._on_odometry)
-            node.reader("vehicle_status", CLIENT_READER_QOS, self._on_status)
-            node.reader("battery_status", CLIENT_READER_QOS, self._on_battery)
-            node.reader("vehicle_command_ack", CLIENT_READER_QOS, self._on_ack)
+            for topic, handler in (
+                ("vehicle_odometry", self._on_odometry),
+                ("vehicle_status", self._on_status),
+                ("battery_status", self._on_battery),
+                ("vehicle_command_ack", self._on_ack),
+            ):
+                node.reader(topic, CLIENT_READER_QOS, self._tapped(topic, handler))
             for name in ("offboard_control_mode", "vehicle_thrust_setpoint",
                          "vehicle_torque_setpoint", "actuator_motors"):  # fmt: skip
                 self._writers[name] = node.writer(name, CLIENT_STREAM_QOS)
@@ -202,6 +206,21 @@ class DdsVehicle:
         return self._node
 
     # ----- receiving ---------------------------------------------------------------------------
+
+    def _tapped(self, topic: str, handler: Callable[[Any], None]) -> Callable[[Any], None]:
+        """``handler`` that first shows the sample to the topic listeners (the inspector)."""
+
+        def receive(sample: Any) -> None:
+            self._topic_listeners.publish((topic, sample))
+            handler(sample)
+
+        return receive
+
+    def add_topic_listener(self, callback: Callable[[tuple[str, Any]], None]) -> Callable[[], None]:
+        """Call ``callback((topic, sample))`` on the receive thread for every sample of the topics
+        this backend reads (vehicle_odometry, vehicle_status, battery_status,
+        vehicle_command_ack); returns an unsubscribe function."""
+        return self._topic_listeners.add(callback)
 
     def _on_status(self, msg: Any) -> None:
         now = time.monotonic()
@@ -425,6 +444,15 @@ class DdsVehicle:
 
     def set_param(self, name: str, value: float | int, timeout_s: float = 3.0) -> None:
         self._side_link("parameters").set_param(name, value, timeout_s)
+
+    def list_params(self, timeout_s: float = 15.0) -> list[ParamInfo]:
+        return self._side_link("parameters").list_params(timeout_s)  # type: ignore[no-any-return]
+
+    def actuator_test(self, motor: int, value: float, timeout_s: float) -> None:
+        """The bench motor test as PX4's VehicleCommand 310 (ACTUATOR_TEST) on the bridge: the
+        same interlocks as over MAVLink (disarmed, COM_MOT_TEST_EN, at most 3 s). ActuatorMotors
+        setpoints are not used for it: PX4 takes them only armed, in direct-actuator offboard."""
+        self._command(cv.CMD_ACTUATOR_TEST, [value, timeout_s, 0.0, 0.0, float(motor)], 3.0)
 
     def upload_mission(self, items: Sequence[MissionItem], timeout_s: float = 10.0) -> None:
         self._side_link("missions").upload_mission(items, timeout_s)

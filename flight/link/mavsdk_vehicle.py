@@ -101,7 +101,7 @@ class MavsdkVehicle:
         self._on_close = on_close
         self.home = PX4_SITL_HOME
         self._lock = threading.Lock()
-        self._subscribers = Subscribers()
+        self._subscribers: Subscribers[Telemetry] = Subscribers()
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, daemon=True, name="mavsdk")
         self._thread.start()

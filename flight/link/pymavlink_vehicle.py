@@ -29,11 +29,13 @@ from flight.link.link import Link, open_link
 from flight.link.mission_items import WireItem, from_wire, to_wire
 from flight.link.telemetry_common import Subscribers, sensors_ok_from_sys_status, wait_for_state
 from flight.link.urls import LinkUrl
-from flight.link.vehicle import FlightMode, Health, MissionItem, Telemetry, Vehicle
+from flight.link.vehicle import FlightMode, Health, MissionItem, ParamInfo, Telemetry, Vehicle
 from flight.types import ActuatorInputs
 
 COMMAND_RETRY_S = 0.5
 """Resend an unanswered command after this long (as MAVSDK: 0.5 s, same command, confirmation +1)."""
+PARAM_LIST_IDLE_S = 0.3
+"""During a parameter list: silence this long ends a burst; missing indices are then read one by one."""
 LINK_WINDOW_S = 2.0
 
 
@@ -84,7 +86,8 @@ class PymavlinkVehicle:
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._waiters: list[_Waiter] = []
-        self._subscribers = Subscribers()
+        self._subscribers: Subscribers[Telemetry] = Subscribers()
+        self._message_listeners: Subscribers[Any] = Subscribers()
         self._last_heartbeat_s = -math.inf
         self._armed = False
         self._mode = FlightMode.UNKNOWN
@@ -195,6 +198,7 @@ class PymavlinkVehicle:
         return (msg.get_srcSystem(), msg.get_srcComponent()) == self.target
 
     def _dispatch(self, msg: Any) -> None:
+        self._message_listeners.publish(msg)
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             self._on_heartbeat(msg)
@@ -565,6 +569,63 @@ class PymavlinkVehicle:
         """Switch to MISSION (MAV_CMD_MISSION_START) and wait for the heartbeat to show it."""
         self._command(mavlink2.MAV_CMD_MISSION_START, [0.0, 0.0], timeout_s)
         self._wait_state(lambda: self._mode == FlightMode.MISSION, timeout_s, "mode AUTO.MISSION")
+
+    def list_params(self, timeout_s: float = 15.0) -> list[ParamInfo]:
+        """Every parameter of the autopilot, in index order (the MAVLink parameter protocol).
+
+        PARAM_REQUEST_LIST, then each index still missing once the burst falls silent is read
+        with PARAM_REQUEST_READ (a lossy link loses some PARAM_VALUEs), until all
+        ``param_count`` are in or ``timeout_s`` passes (:class:`LinkTimeout` naming how many).
+        """
+        link = self._require_link()
+        got: dict[int, ParamInfo] = {}
+        count: list[int] = []
+        waiter = _Waiter(lambda m: m.get_type() == "PARAM_VALUE")
+        with self._lock:
+            self._waiters.append(waiter)
+        try:
+            deadline = time.monotonic() + timeout_s
+            link.send(mavlink2.MAVLink_param_request_list_message(*self.target))
+            while time.monotonic() < deadline:
+                try:
+                    msg = waiter.inbox.get(timeout=PARAM_LIST_IDLE_S)
+                except queue.Empty:
+                    missing = [i for i in range(count[0]) if i not in got] if count else []
+                    if not count:
+                        link.send(mavlink2.MAVLink_param_request_list_message(*self.target))
+                    for index in missing[:20]:  # a bounded burst of reads per silence
+                        link.send(
+                            mavlink2.MAVLink_param_request_read_message(*self.target, b"", index)
+                        )
+                    continue
+                if not count:
+                    count.append(int(msg.param_count))
+                index = int(msg.param_index)
+                if 0 <= index < count[0]:
+                    name = px4.param_id_to_str(msg.param_id)
+                    got[index] = ParamInfo(name, self._decode_param(msg), msg.param_type, index)
+                if len(got) >= count[0]:
+                    return [got[i] for i in sorted(got)]
+        finally:
+            with self._lock:
+                self._waiters.remove(waiter)
+        total = count[0] if count else "?"
+        raise LinkTimeout(
+            f"{self.url}: parameter list incomplete after {timeout_s:g} s ({len(got)} of {total})"
+        )
+
+    def add_message_listener(self, callback: Callable[[Any], None]) -> Callable[[], None]:
+        """Call ``callback(msg)`` on the receive thread for every message parsed from the link
+        (any sender); returns an unsubscribe function. Keep it cheap: it runs per message."""
+        return self._message_listeners.add(callback)
+
+    def actuator_test(self, motor: int, value: float, timeout_s: float) -> None:
+        """MAV_CMD_ACTUATOR_TEST (310) for motor ``motor`` (1-based, output function MOTORn):
+        ``value`` 0..1 (NaN: stop) for ``timeout_s`` (PX4 caps it at 3 s); raises
+        :class:`CommandDenied` when the autopilot refuses (armed, tests disabled, ...)."""
+        self._command(
+            mavlink2.MAV_CMD_ACTUATOR_TEST, [value, timeout_s, 0.0, 0.0, float(motor)], 3.0
+        )
 
     def status_texts(self) -> list[str]:
         """The last STATUSTEXT messages of the vehicle (newest last)."""

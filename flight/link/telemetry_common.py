@@ -6,23 +6,27 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from flight.errors import LinkTimeout
 from flight.link.px4 import SYS_STATUS_PREARM_CHECK
-from flight.link.vehicle import Telemetry
+
+T = TypeVar("T")
 
 
-class Subscribers:
-    """Thread-safe callback list; a failing callback is counted, never kills the receive thread."""
+class Subscribers(Generic[T]):
+    """Thread-safe callback list; a failing callback is counted, never kills the receive thread.
+
+    ``T`` is what is published: a :class:`~flight.link.vehicle.Telemetry` sample, or a raw
+    received message for the message listeners of a backend."""
 
     def __init__(self) -> None:
-        self._callbacks: list[Callable[[Telemetry], None]] = []
+        self._callbacks: list[Callable[[T], None]] = []
         self._lock = threading.Lock()
         self.errors = 0
         self.last_error: Exception | None = None
 
-    def add(self, callback: Callable[[Telemetry], None]) -> Callable[[], None]:
+    def add(self, callback: Callable[[T], None]) -> Callable[[], None]:
         with self._lock:
             self._callbacks.append(callback)
 
@@ -33,7 +37,7 @@ class Subscribers:
 
         return unsubscribe
 
-    def publish(self, sample: Telemetry) -> None:
+    def publish(self, sample: T) -> None:
         with self._lock:
             callbacks = list(self._callbacks)
         for cb in callbacks:

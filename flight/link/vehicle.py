@@ -66,6 +66,16 @@ class MissionItem:
     hold_s: float = 0.0
 
 
+@dataclass(frozen=True, slots=True)
+class ParamInfo:
+    """One parameter as the vehicle reports it (PARAM_VALUE): decoded value and MAV_PARAM_TYPE."""
+
+    name: str
+    value: float | int
+    param_type: int  # MAV_PARAM_TYPE (6 INT32, 9 REAL32 on PX4)
+    index: int
+
+
 class Vehicle(Protocol):
     def connect(self, timeout_s: float = 10.0) -> None: ...
 

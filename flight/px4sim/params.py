@@ -1,4 +1,9 @@
-"""The simulated vehicle's parameters: PX4 names, types and defaults; saved per vehicle.
+"""The simulated vehicle's parameters: PX4 names, types, defaults and ranges; saved per vehicle.
+
+``PX4_PARAMS`` is also the ground station's metadata table (unit, range, description), PX4's
+parameter reference for these names: PX4 itself stores any value it is sent (the range is for the
+ground station to enforce, as QGroundControl does), and so does this vehicle. Where the QRBP
+default lies outside PX4's documented range, the range is widened to include it (noted per entry).
 
 Only parameters the simulated autopilot acts on (or that tools commonly read) exist; an unknown name
 gets no reply, as PX4 does. INT32 values travel bytewise in PARAM_VALUE's float field
@@ -26,46 +31,114 @@ class ParamSpec:
     is_int: bool
     default: float | int
     doc: str
+    min: float = -math.inf
+    max: float = math.inf
+    unit: str = ""
 
 
 PX4_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("SYS_AUTOSTART", True, 4020, "airframe (simulated quad-rotor biplane tail-sitter)"),
-    ParamSpec("MAV_SYS_ID", True, 1, "MAVLink system id"),
-    ParamSpec("MAV_TYPE", True, 20, "MAV_TYPE_VTOL_TAILSITTER_QUADROTOR"),
     ParamSpec(
-        "COM_DISARM_PRFLT", False, 10.0, "s; disarm when armed this long without take-off; <0 off"
+        "SYS_AUTOSTART",
+        True,
+        4020,
+        "airframe (simulated quad-rotor biplane tail-sitter)",
+        0,
+        9999999,
     ),
-    ParamSpec("COM_DISARM_LAND", False, 2.0, "s; disarm this long after landing; <0 off"),
-    ParamSpec("COM_OF_LOSS_T", False, 1.0, "s; offboard setpoint loss before the failsafe"),
+    ParamSpec("MAV_SYS_ID", True, 1, "MAVLink system id", 1, 250),
+    ParamSpec("MAV_TYPE", True, 20, "MAV_TYPE_VTOL_TAILSITTER_QUADROTOR", 0, 22),
     ParamSpec(
-        "COM_OBL_RC_ACT", True, 4, "offboard-loss action: 0/1/5 hold, 2/4 land, 3 RTL, 6/7 disarm"
+        "COM_DISARM_PRFLT",
+        False,
+        10.0,
+        "disarm when armed this long without take-off; <0 off",
+        -1.0,
+        20.0,
+        "s",
     ),
     ParamSpec(
-        "COM_FLTMODE1", True, -1, "RC flight mode slot 1 (-1 unassigned); exercises negative INT32"
+        "COM_DISARM_LAND", False, 2.0, "disarm this long after landing; <0 off", -1.0, 20.0, "s"
     ),
-    ParamSpec("COM_MOT_TEST_EN", True, 1, "motor test commands allowed"),
-    ParamSpec("COM_ARM_WO_GPS", True, 1, "allow arming without a global position"),
+    ParamSpec(
+        "COM_OF_LOSS_T", False, 1.0, "offboard setpoint loss before the failsafe", 0.0, 60.0, "s"
+    ),
+    ParamSpec(
+        "COM_OBL_RC_ACT",
+        True,
+        4,
+        "offboard-loss action: 0/1/5 hold, 2/4 land, 3 RTL, 6/7 disarm",
+        0,
+        7,
+    ),
+    ParamSpec(
+        "COM_FLTMODE1",
+        True,
+        -1,
+        "RC flight mode slot 1 (-1 unassigned); exercises negative INT32",
+        -1,
+        17,
+    ),
+    ParamSpec("COM_MOT_TEST_EN", True, 1, "motor test commands allowed (0/1)", 0, 1),
+    ParamSpec("COM_ARM_WO_GPS", True, 1, "allow arming without a global position (0/1)", 0, 1),
     ParamSpec(
         "MPC_THR_HOVER",
         False,
         0.48,
         "U1 that hovers (0.48 on the QRBP model, full battery); the position loop feed-forward",
+        0.1,
+        0.8,
+        "norm",
     ),
-    ParamSpec("MPC_XY_CRUISE", False, 1.0, "m/s; horizontal speed of missions and RTL"),
-    ParamSpec("MPC_Z_V_AUTO_UP", False, 1.0, "m/s; climb speed in auto modes"),
-    ParamSpec("MPC_LAND_SPEED", False, 0.5, "m/s; descent speed of LAND"),
     ParamSpec(
-        "MPC_TILTMAX_AIR", False, 35.0, "deg; tilt limit of the internal position controller"
+        "MPC_XY_CRUISE",
+        False,
+        1.0,
+        "horizontal speed of missions and RTL (PX4: 3..20; widened for the 1 m/s default)",
+        0.5,
+        20.0,
+        "m/s",
     ),
-    ParamSpec("MIS_TAKEOFF_ALT", False, 2.0, "m; take-off altitude above home"),
-    ParamSpec("NAV_ACC_RAD", False, 0.3, "m; waypoint acceptance radius"),
-    ParamSpec("RTL_RETURN_ALT", False, 3.0, "m; RTL altitude above home"),
-    ParamSpec("BAT_N_CELLS", True, 6, "battery cells in series (the thesis vehicle: 6S)"),
-    ParamSpec("BAT_LOW_THR", False, 0.15, "battery fraction below which arming is refused"),
+    ParamSpec("MPC_Z_V_AUTO_UP", False, 1.0, "climb speed in auto modes", 0.5, 8.0, "m/s"),
     ParamSpec(
-        "THR_MDL_FAC", False, 0.3, "PX4 thrust curve factor (informational; the model has its own)"
+        "MPC_LAND_SPEED",
+        False,
+        0.5,
+        "descent speed of LAND (PX4: from 0.6; widened for the 0.5 m/s default)",
+        0.2,
+        3.0,
+        "m/s",
     ),
-    ParamSpec("SDLOG_MODE", True, 0, "logging (informational)"),
+    ParamSpec(
+        "MPC_TILTMAX_AIR",
+        False,
+        35.0,
+        "tilt limit of the internal position controller",
+        20.0,
+        89.0,
+        "deg",
+    ),
+    ParamSpec("MIS_TAKEOFF_ALT", False, 2.0, "take-off altitude above home", 0.0, 80.0, "m"),
+    ParamSpec("NAV_ACC_RAD", False, 0.3, "waypoint acceptance radius", 0.05, 200.0, "m"),
+    ParamSpec("RTL_RETURN_ALT", False, 3.0, "RTL altitude above home", 0.0, 150.0, "m"),
+    ParamSpec("BAT_N_CELLS", True, 6, "battery cells in series (the thesis vehicle: 6S)", 1, 16),
+    ParamSpec(
+        "BAT_LOW_THR",
+        False,
+        0.15,
+        "battery fraction below which arming is refused",
+        0.12,
+        0.5,
+        "norm",
+    ),
+    ParamSpec(
+        "THR_MDL_FAC",
+        False,
+        0.3,
+        "PX4 thrust curve factor (informational; the model has its own)",
+        0.0,
+        1.0,
+    ),
+    ParamSpec("SDLOG_MODE", True, 0, "logging (informational)", -1, 4),
 )
 
 

@@ -36,7 +36,11 @@ Several clients: every URL is one link (default: send to 14540 and 14550 like PX
 go back on the link a request came in on, telemetry goes out on all of them.
 
 Bench motor tests: MAV_CMD_ACTUATOR_TEST (310) and MAV_CMD_DO_MOTOR_TEST (209, percent) drive
-single motors past the mixer while disarmed, with COM_MOT_TEST_EN, for at most 3 s per command.
+single motors past the mixer while disarmed, with COM_MOT_TEST_EN, for at most 3 s per command
+(the timeout in the command, capped), and only on a stand: a simulated vehicle in free flight
+denies them ("not on a stand"), the vehicle side of the ground station's interlock
+(``docs/facts.md``, actuator test). A value of NaN (or 0) stops that motor; a timeout of 0 ends
+the test.
 
 Signing: with ``signing_key`` everything sent is signed and only HEARTBEAT and RADIO_STATUS are
 accepted unsigned; unsigned or wrongly signed commands are dropped unanswered (the client times
@@ -682,6 +686,8 @@ class SimVehicleServer:
         """PX4 bench motor test: one motor, bypassing the mixer, disarmed only, at most 3 s."""
         if self.autopilot.armed:
             return CommandResult(mavlink2.MAV_RESULT_DENIED, "Motor test denied: armed")
+        if self.stand == "free":
+            return CommandResult(mavlink2.MAV_RESULT_DENIED, "Motor test denied: not on a stand")
         if not int(self.params.get("COM_MOT_TEST_EN")):
             return CommandResult(mavlink2.MAV_RESULT_DENIED, "Motor test denied: COM_MOT_TEST_EN")
         if not hasattr(self.simulator, "set_motor_commands"):

@@ -61,6 +61,7 @@ class VehicleConnection:
         self._server: Any = None
         self._unsubscribe: Callable[[], None] | None = None
         self._listeners: list[SampleListener] = []
+        self._vehicle_listeners: list[Callable[[Vehicle | None], None]] = []
         self._interval_s = sample_interval_s
         #: the heading the plotted phi / psi are measured from (the flight's yaw set point; 0 when
         #: nothing is flown); set by the controller host on each tick
@@ -104,8 +105,9 @@ class VehicleConnection:
         self.stand = stand
         self.lockstep = lockstep
 
-    def connect(self, url: str, backend: str = "pymavlink") -> None:
-        """Connect to a real (or external simulated) vehicle at ``url``."""
+    def connect(self, url: str, backend: str = "pymavlink", stand: str = "free") -> None:
+        """Connect to a real (or external simulated) vehicle at ``url``; ``stand`` declares what
+        it is mounted on (``free``: free flight), which gates the actuator test."""
         from flight.connect import open_vehicle
 
         vehicle = open_vehicle(url, backend=backend)
@@ -115,7 +117,7 @@ class VehicleConnection:
             _close_quietly(vehicle)
             raise
         self._attach(vehicle, None, url, url, backend)
-        self.stand = "free"
+        self.stand = stand
         self.lockstep = False
 
     def _attach(self, vehicle: Vehicle, server: Any, label: str, url: str, backend: str) -> None:
@@ -125,6 +127,7 @@ class VehicleConnection:
             self._server = server
             self.label, self.url, self.backend = label, url, backend
             self._unsubscribe = vehicle.subscribe(self._on_telemetry)
+        self._announce(vehicle)
 
     def close(self) -> None:
         with self._lock:
@@ -134,7 +137,17 @@ class VehicleConnection:
         if unsub is not None:
             unsub()
         if vehicle is not None:
+            self._announce(None)
             _close_quietly(vehicle)
+
+    def on_vehicle(self, callback: Callable[[Vehicle | None], None]) -> None:
+        """Call ``callback(vehicle)`` after each connection and ``callback(None)`` before each
+        close (the link inspector follows the vehicle this way)."""
+        self._vehicle_listeners.append(callback)
+
+    def _announce(self, vehicle: Vehicle | None) -> None:
+        for callback in list(self._vehicle_listeners):
+            callback(vehicle)
 
     # ---------------------------------------------------------------- access
     @property

@@ -5,11 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from groundstation.services.actuator_test import ActuatorTestService
 from groundstation.services.calibrations import CalibrationCatalog
 from groundstation.services.connection import VehicleConnection
 from groundstation.services.controller_host import ControllerChoice, ControllerHost
 from groundstation.services.errors import ActionRefused
+from groundstation.services.inspector import MessageInspector
 from groundstation.services.notifications import NotificationCenter
+from groundstation.services.parameters import ParameterService
 from groundstation.services.recording import RecordingControl
 from groundstation.services.session import ControlSession
 from groundstation.services.telemetry import TelemetryHistory
@@ -22,7 +25,7 @@ class StationConfig:
 
     connect_url: str | None = None  # None: the embedded simulated vehicle
     backend: str = "pymavlink"
-    stand: str = "free"
+    stand: str = "free"  # what the vehicle is on; anything but free allows the actuator test
     sim_speed: float = 1.0
     record_dir: Path = Path("flights")
     record: bool = True
@@ -57,12 +60,18 @@ class Station:
             realtime_priority=config.realtime_priority,
         )
         self.host.choose(ControllerChoice(config.controller, config.gain_set))
+        self.parameters = ParameterService(
+            self.connection, self.notices, config.record_dir / "parameter-changes.jsonl"
+        )
+        self.inspector = MessageInspector()
+        self.connection.on_vehicle(self.inspector.attach)
+        self.actuator_test = ActuatorTestService(self.connection, self.session, self.notices)
 
     def open_vehicle(self) -> None:
         """Connect as configured (simulated by default)."""
         cfg = self.config
         if cfg.connect_url:
-            self.connection.connect(cfg.connect_url, backend=cfg.backend)
+            self.connection.connect(cfg.connect_url, backend=cfg.backend, stand=cfg.stand)
         else:
             self.connection.start_simulated(stand=cfg.stand, speed=cfg.sim_speed)
         self.notices.success("Connected", self.connection.label)
@@ -70,7 +79,7 @@ class Station:
     def connect(self, url: str) -> None:
         """Connect to the vehicle at ``url`` (refused while a flight runs)."""
         self._refuse_during_flight("connect")
-        self.connection.connect(url, backend=self.config.backend)
+        self.connection.connect(url, backend=self.config.backend, stand=self.config.stand)
         self.notices.success("Connected", self.connection.label)
 
     def start_simulated(self) -> None:
@@ -92,6 +101,7 @@ class Station:
 
     def close(self) -> None:
         """Safe shutdown: stop any flight (zero, disarm), close the log and the link."""
+        self.actuator_test.stop()
         runner = self.host.runner
         if runner is not None and not runner.state.final:
             runner.stop("ground station shutting down")

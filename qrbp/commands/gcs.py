@@ -58,7 +58,10 @@ def register(parser: argparse.ArgumentParser) -> None:
         "--no-vehicle", action="store_true", help="start without a vehicle (connect from the page)"
     )
     options.stand(
-        parser, choices=None, help="the embedded simulated vehicle's stand, as qrbp sim --stand"
+        parser,
+        choices=None,
+        help="the stand the vehicle is on, as qrbp sim --stand (the embedded simulated "
+        "vehicle's, or a vehicle's given by --connect); anything but free allows the actuator test",
     )
     options.sim_speed(parser)
     parser.add_argument(

@@ -26,6 +26,7 @@ from groundstation.panels.control import ControlPanel, EmergencyStop, OwnershipP
 from groundstation.panels.health import HealthPanel
 from groundstation.panels.plots import PlotsPanel
 from groundstation.panels.scene import Airframe, ScenePanel, load_airframe
+from groundstation.panels.tools import ToolTabs
 from groundstation.panels.trajectories import TrajectoryPanel
 from groundstation.services.access import check_bind
 from groundstation.services.notifications import Notice
@@ -60,6 +61,7 @@ class ClientUi:
             self.control = ControlPanel(ctx)
         with tabs.add_tab("Logs", viser.Icon.FILE_ANALYTICS):
             self.logs = _build_logs_panel(ctx)
+        self.tools = ToolTabs(ctx, tabs)  # Parameters, Inspector, Actuators
         self.plots = PlotsPanel(ctx)
         self._next = {"pose": 0.0, "plots": 0.0, "text": 0.0}
 
@@ -80,6 +82,7 @@ class ClientUi:
             self.trajectories.refresh()
             self.scene.update_slow()
             self.logs.refresh_recorded()
+            self.tools.update()
 
 
 def _build_logs_panel(ctx: ClientContext) -> Any:

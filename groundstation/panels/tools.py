@@ -19,7 +19,6 @@ import viser
 from flight.errors import QrbpError
 from groundstation.panels.common import ClientContext, fmt
 from groundstation.services.actuator_test import (
-    MAX_DURATION_S,
     N_MOTORS,
     ActuatorTestRequest,
     motors_from_choice,
@@ -222,7 +221,7 @@ class ActuatorTestPanel:
             "Motor command", min=0.0, max=1.0, step=0.01, initial_value=0.1
         )
         self.duration = gui.add_number(
-            "Duration (s)", initial_value=1.0, min=0.1, max=MAX_DURATION_S, step=0.1
+            "Duration (s)", initial_value=1.0, min=0.1, max=service.max_duration_s, step=0.1
         )
         self.props_off = gui.add_checkbox("Propellers are off", initial_value=False)
         self.start = gui.add_button(
@@ -261,7 +260,8 @@ class ActuatorTestPanel:
         station = self.ctx.station
         stand = station.connection.stand if station.connection.connected else "no vehicle"
         where = "free flight: the test is refused" if stand == "free" else f"stand **{md(stand)}**"
-        text = f"On: {where}. At most {MAX_DURATION_S:g} s, disarmed only."
+        limit = station.actuator_test.max_duration_s
+        text = f"On: {where}. At most {limit:g} s, disarmed only."
         if self.info.content != text:
             self.info.content = text
         status = station.actuator_test.status()

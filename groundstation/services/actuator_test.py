@@ -1,8 +1,11 @@
 """The actuator (motor) test on a stand: interlocks, a time limit, and a stop anyone may press.
 
-A test spins one motor or all four at a fixed command for at most :data:`MAX_DURATION_S`
-(PX4's own cap per command) through the backend's ``actuator_test`` (MAV_CMD_ACTUATOR_TEST,
-310, over MAVLink; PX4's VehicleCommand 310 over DDS). Starting it is refused unless:
+A test spins one motor or all four at a fixed command for at most ``max_duration_s`` (default
+:data:`MAX_DURATION_S`) through the backend's ``actuator_test`` (MAV_CMD_ACTUATOR_TEST, 310, over
+MAVLink; PX4's VehicleCommand 310 over DDS). Each command carries a timeout of at most
+:data:`COMMAND_TIMEOUT_S` and is re-sent every :data:`RESEND_S` while the test lasts (PX4 holds a
+test only as long as its last command's timeout, at most 3 s), so a station that stops
+sending leaves the motors spinning for at most 1.5 s. Starting it is refused unless:
 
 - the browser holds control (:class:`~groundstation.services.session.ControlSession`);
 - the operator confirmed that the propellers are off;
@@ -12,10 +15,10 @@ A test spins one motor or all four at a fixed command for at most :data:`MAX_DUR
   denies the command in free flight; a real PX4 has no notion of a stand, so the session's
   declaration is the interlock there;
 - the vehicle reports disarmed, and no test is already running;
-- value 0..1, duration above 0 and at most 3 s, motors among 1..4.
+- value 0..1, duration above 0 and at most ``max_duration_s``, motors among 1..4.
 
-It ends by itself: a timer sends the stop (value NaN, timeout 0, per motor) when the duration is
-up, and the vehicle stops at the command's timeout even if that stop is lost. :meth:`stop` needs
+It ends by itself: the holding thread sends the stop (value NaN, timeout 0, per motor) when the
+duration is up, and the vehicle stops at the last command's timeout even if that stop is lost. :meth:`stop` needs
 no control (any browser, like the emergency stop) and always sends the stop.
 """
 
@@ -36,7 +39,11 @@ from groundstation.services.notifications import NotificationCenter
 from groundstation.services.session import ControlSession
 
 MAX_DURATION_S = 3.0
-"""PX4 ends a motor test after at most 3 s per command (``docs/facts.md``)."""
+"""Longest test the page offers by default (PX4's own cap for one command, ``docs/facts.md``)."""
+COMMAND_TIMEOUT_S = 1.5
+"""Timeout of each command: how long the vehicle goes on if the station falls silent."""
+RESEND_S = 1.0
+"""The commands are re-sent this often while a test lasts."""
 N_MOTORS = 4
 REASON_WAIT_S = 0.5
 """How long a refusal waits for the vehicle's STATUSTEXT that names its reason."""
@@ -87,7 +94,9 @@ class ActuatorTestService:
         session: ControlSession,
         notices: NotificationCenter,
         clock: Callable[[], float] = time.monotonic,
+        max_duration_s: float = MAX_DURATION_S,
     ) -> None:
+        self.max_duration_s = max_duration_s
         self.connection = connection
         self.session = session
         self.notices = notices
@@ -96,6 +105,7 @@ class ActuatorTestService:
         self._running: ActuatorTestRequest | None = None
         self._until_s = 0.0
         self._generation = 0
+        self._wake = threading.Event()
         self._last = ""
 
     # ---------------------------------------------------------------- checks
@@ -128,10 +138,12 @@ class ActuatorTestService:
             raise ConfigError(f"motors {list(request.motors)}: expected 1..{N_MOTORS}")
         if not (math.isfinite(request.value) and 0.0 <= request.value <= 1.0):
             raise ConfigError(f"value {request.value!r}: expected 0..1")
-        if not (math.isfinite(request.duration_s) and 0.0 < request.duration_s <= MAX_DURATION_S):
+        if not (
+            math.isfinite(request.duration_s) and 0.0 < request.duration_s <= self.max_duration_s
+        ):
             raise ConfigError(
                 f"duration {request.duration_s!r} s: expected more than 0 and at most "
-                f"{MAX_DURATION_S:g} s"
+                f"{self.max_duration_s:g} s"
             )
         return vehicle
 
@@ -140,9 +152,10 @@ class ActuatorTestService:
         vehicle = self.check(client_id, request)
         texts_before = _texts(vehicle)
         sent: list[int] = []
+        first_timeout = min(request.duration_s, COMMAND_TIMEOUT_S)
         try:
             for motor in request.motors:
-                vehicle.actuator_test(motor, request.value, request.duration_s)
+                vehicle.actuator_test(motor, request.value, first_timeout)
                 sent.append(motor)
         except LinkError as err:
             self._send_stop(vehicle, sent)
@@ -157,9 +170,11 @@ class ActuatorTestService:
             self._running = request
             self._until_s = self._clock() + request.duration_s
             self._last = ""
-        timer = threading.Timer(request.duration_s, self._time_out, args=(generation,))
-        timer.daemon = True
-        timer.start()
+            self._wake = wake = threading.Event()
+        threading.Thread(
+            target=self._hold, args=(generation, request, vehicle, wake), daemon=True,
+            name="actuator-test",
+        ).start()  # fmt: skip
         which = ", ".join(str(m) for m in request.motors)
         self.notices.warning(
             "Actuator test",
@@ -167,12 +182,49 @@ class ActuatorTestService:
             f"(browser #{client_id})",
         )
 
+    def _remaining(self, generation: int) -> float | None:
+        """Seconds left of test ``generation`` (None: stopped or replaced)."""
+        with self._lock:
+            if generation != self._generation or self._running is None:
+                return None
+            return self._until_s - self._clock()
+
+    def _hold(
+        self, generation: int, request: ActuatorTestRequest, vehicle: Any, wake: threading.Event
+    ) -> None:
+        """Re-send the commands every RESEND_S until the duration is up, then stop."""
+        while True:
+            left = self._remaining(generation)
+            if left is None:
+                return  # stopped: stop() sent the stop
+            if left <= 0:
+                break
+            if wake.wait(min(RESEND_S, left)):
+                return
+            left = self._remaining(generation)
+            if left is None:
+                return
+            if left <= 0:
+                break
+            try:
+                for motor in request.motors:
+                    vehicle.actuator_test(motor, request.value, min(left, COMMAND_TIMEOUT_S))
+            except LinkError as err:
+                with self._lock:
+                    if generation == self._generation:
+                        self._running = None
+                self._send_stop(vehicle, request.motors)
+                self._set_last(f"Ended: the vehicle stopped accepting the test ({err}).")
+                return
+        self._time_out(generation)
+
     def stop(self, client_id: int | None = None) -> None:
         """Stop now (any browser, no control needed); always sends the stop to every motor."""
         with self._lock:
             was = self._running
             self._running = None
             self._generation += 1
+            self._wake.set()
         with contextlib.suppress(ActionRefused):
             self._send_stop(self.connection.vehicle, range(1, N_MOTORS + 1))
         who = f"browser #{client_id}" if client_id is not None else "the station"

@@ -18,6 +18,7 @@ from gcs_helpers import wait_until
 from flight.errors import ConfigError
 from flight.px4sim.params import PX4_PARAMS
 from groundstation.services.actuator_test import (
+    COMMAND_TIMEOUT_S,
     MAX_DURATION_S,
     ActuatorTestRequest,
     motors_from_choice,
@@ -309,6 +310,22 @@ def test_anyone_may_stop_the_actuator_test(station: Station, holder: int) -> Non
     test.stop(client_id=2)  # browser 2 does not hold control
     assert not test.status().running and test.status().last == "Stopped by browser #2."
     wait_until(lambda: station.connection.server._motor_test is None, 2, "the vehicle stopped")
+
+
+def test_actuator_test_is_held_past_one_command_timeout(station: Station, holder: int) -> None:
+    """A 2.6 s test outlives one command (1.5 s timeout): the re-sent commands hold it; it
+    still ends at its duration."""
+    test = station.actuator_test
+    server = station.connection.server
+    t0 = time.monotonic()
+    test.start(holder, _request(motors=(4,), value=0.25, duration_s=2.6))
+    assert COMMAND_TIMEOUT_S < 2.6
+    wait_until(lambda: time.monotonic() - t0 > COMMAND_TIMEOUT_S + 0.5, 5, "past one timeout")
+    assert server._motor_test is not None and _outputs(station)[3] == pytest.approx(0.25)
+    wait_until(lambda: not test.status().running, 5, "the end of the test")
+    wait_until(lambda: server._motor_test is None, 3, "the vehicle stopped")
+    assert 2.5 <= time.monotonic() - t0 <= 5.0
+    assert test.status().last == "Timed out after 2.6 s; motors stopped."
 
 
 def test_actuator_test_refused_in_free_flight(tmp_path: Path) -> None:

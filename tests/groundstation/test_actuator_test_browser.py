@@ -135,9 +135,9 @@ def test_only_the_holder_starts_and_anyone_stops(browser: Any, page: Any, gcs: G
             lambda: gcs.clients()[holder].tools.actuators.motor.value == "all", 10, "motor: all"
         )
         duration = page.get_by_label("Duration (s)")
-        duration.fill("3")
+        duration.fill("30")
         duration.press("Enter")
-        wait_until(lambda: gcs.clients()[holder].tools.actuators.duration.value == 3.0, 10, "3 s")
+        wait_until(lambda: gcs.clients()[holder].tools.actuators.duration.value == 30.0, 10, "30 s")
         page.get_by_role("button", name="Start actuator test").click()
         service = gcs.station.actuator_test
         wait_until(lambda: service.status().running, 20, panel_text(gcs))

@@ -39,7 +39,7 @@ Bench motor tests: MAV_CMD_ACTUATOR_TEST (310) and MAV_CMD_DO_MOTOR_TEST (209, p
 single motors past the mixer while disarmed, with COM_MOT_TEST_EN, for at most 3 s per command
 (the timeout in the command, capped), and only on a stand: a simulated vehicle in free flight
 denies them ("not on a stand"), the vehicle side of the ground station's interlock
-(``docs/facts.md``, actuator test). A value of NaN (or 0) stops that motor; a timeout of 0 ends
+(``docs/groundstation-tools.md``). A value of NaN (or 0) stops that motor; a timeout of 0 ends
 the test.
 
 Signing: with ``signing_key`` everything sent is signed and only HEARTBEAT and RADIO_STATUS are

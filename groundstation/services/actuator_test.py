@@ -11,7 +11,7 @@ sending leaves the motors spinning for at most 1.5 s. Starting it is refused unl
 - the operator confirmed that the propellers are off;
 - the vehicle is on a stand: the session's stand (``qrbp gcs --stand NAME``, for the embedded
   simulated vehicle and a vehicle reached by URL alike; ``free`` means free flight) is not
-  ``free`` (``docs/facts.md``, actuator test). The simulated PX4 checks its own stand too and
+  ``free`` (``docs/groundstation-tools.md``). The simulated PX4 checks its own stand too and
   denies the command in free flight; a real PX4 has no notion of a stand, so the session's
   declaration is the interlock there;
 - the vehicle reports disarmed, and no test is already running;

@@ -11,7 +11,8 @@ between the first and the last of them divided by the time they span, so a stead
 its rate from its second message on; a message that stops reads 0 Hz once its last reception
 leaves the window, and a message slower than one per window reads 0 Hz (count and age still
 show). Messages are keyed by name and source (``system/component``
-on MAVLink, ``dds`` on DDS), as QGroundControl's inspector lists them.
+on MAVLink, ``dds`` on DDS), as QGroundControl's inspector lists them
+(``docs/groundstation-tools.md``).
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@
 - Every change (edit or restore) is appended to a changes file, one JSON object per line
   (time, browser, name, old, new, source), and announced as a notification.
 
-No viser here: the panel is a thin view of this service.
+No viser here: the panel is a thin view of this service. Decisions: ``docs/groundstation-tools.md``.
 """
 
 from __future__ import annotations

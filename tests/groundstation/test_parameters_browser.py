@@ -130,3 +130,15 @@ def test_out_of_range_value_is_refused_in_the_page(page: Any, gcs: GcsServer) ->
     ).wait_for()
     assert vehicle_params.get("BAT_N_CELLS") == 6
     assert len(gcs.station.parameters.changes()) == n_changes  # nothing was sent, nothing logged
+
+
+def test_inspector_tab_lists_messages_with_rates(page: Any, gcs: GcsServer) -> None:
+    page.get_by_role("tab", name="Inspector").click()
+    page.get_by_text("Inspecting: MAVLink messages").wait_for()
+    row = page.get_by_role("row").filter(has=page.get_by_role("cell", name="ODOMETRY", exact=True))
+    row.first.wait_for()
+    cells = row.first.get_by_role("cell").all_inner_texts()
+    assert cells[1] == "1/1"
+    assert 50.0 <= float(cells[2]) <= 150.0, cells  # asked for 100 Hz
+    assert cells[4].startswith("time_usec=")
+    page.get_by_role("tab", name="Parameters").click()

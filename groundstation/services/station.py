@@ -6,11 +6,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flight.outputs import logs_dir
+from groundstation.services.actuator_test import ActuatorTestService
 from groundstation.services.calibrations import CalibrationCatalog
 from groundstation.services.connection import VehicleConnection
 from groundstation.services.controller_host import ControllerChoice, ControllerHost
 from groundstation.services.errors import ActionRefused
+from groundstation.services.inspector import MessageInspector
 from groundstation.services.notifications import NotificationCenter
+from groundstation.services.parameters import ParameterService
 from groundstation.services.recording import RecordingControl
 from groundstation.services.session import ControlSession
 from groundstation.services.telemetry import TelemetryHistory
@@ -23,7 +26,7 @@ class StationConfig:
 
     connect_url: str | None = None  # None: the embedded simulated vehicle
     backend: str = "pymavlink"
-    stand: str = "free"
+    stand: str = "free"  # what the vehicle is on; anything but free allows the actuator test
     sim_speed: float = 1.0
     record_dir: Path = field(default_factory=logs_dir)
     record: bool = True
@@ -58,12 +61,18 @@ class Station:
             realtime_priority=config.realtime_priority,
         )
         self.host.choose(ControllerChoice(config.controller, config.gain_set))
+        self.parameters = ParameterService(
+            self.connection, self.notices, config.record_dir / "parameter-changes.jsonl"
+        )
+        self.inspector = MessageInspector()
+        self.connection.on_vehicle(self.inspector.attach)
+        self.actuator_test = ActuatorTestService(self.connection, self.session, self.notices)
 
     def open_vehicle(self) -> None:
         """Connect as configured (simulated by default)."""
         cfg = self.config
         if cfg.connect_url:
-            self.connection.connect(cfg.connect_url, backend=cfg.backend)
+            self.connection.connect(cfg.connect_url, backend=cfg.backend, stand=cfg.stand)
         else:
             self.connection.start_simulated(stand=cfg.stand, speed=cfg.sim_speed)
         self.notices.success("Connected", self.connection.label)
@@ -71,7 +80,7 @@ class Station:
     def connect(self, url: str) -> None:
         """Connect to the vehicle at ``url`` (refused while a flight runs)."""
         self._refuse_during_flight("connect")
-        self.connection.connect(url, backend=self.config.backend)
+        self.connection.connect(url, backend=self.config.backend, stand=self.config.stand)
         self.notices.success("Connected", self.connection.label)
 
     def start_simulated(self) -> None:
@@ -93,6 +102,7 @@ class Station:
 
     def close(self) -> None:
         """Safe shutdown: stop any flight (zero, disarm), close the log and the link."""
+        self.actuator_test.stop()
         runner = self.host.runner
         if runner is not None and not runner.state.final:
             runner.stop("ground station shutting down")

@@ -7,24 +7,28 @@ one error: one rotor at 70-85 % efficiency, a 3 cm centre-of-gravity offset alon
 flag marks the cases the adaptive controller's acceptance is judged on (rotor efficiency, CG
 offset, mass, inertia); the others are reported for information.
 
-:func:`run_suite` flies every scenario with each controller on the same seed; :func:`table`
-formats the rows; :func:`plot_suite` writes the figure (worst-axis RMS per case and controller,
+:func:`run_suite` flies every scenario with each controller on the same seed, on the study
+executor (:mod:`flight.study.executor`: local processes or a Dask cluster, journal, resume);
+:func:`table` formats the rows; :func:`plot_suite` writes the figure (worst-axis RMS per case and controller,
 and the adaptive-gain norms over time for the rotor-fault case).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import tempfile
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from flight.errors import ConfigError
 from flight.sim.model_error import ModelError
 from flight.simulate import SimResult, SimStatus, run_simulation
+from flight.study.executor import StudyOptions, run_study
+from flight.study.journal import open_study_journal
 
 DEFAULT_ERROR = ModelError(mass_scale=1.15, inertia_scale=1.3, aero_scale=0.8)
 """The default model error of ``qrbp simulate`` (the real vehicle's, see flight.control.studies)."""
@@ -102,27 +106,89 @@ def row(case: Scenario, result: SimResult) -> dict[str, Any]:
     }
 
 
+@dataclass(frozen=True)
+class SuiteRun:
+    """What every case of a suite shares (pickled to the workers with each chunk)."""
+
+    profile: str = "hover"
+    seed: int = 0
+    sim_options: dict[str, Any] = field(default_factory=dict)
+
+
+def fault_case(names: Sequence[str]) -> str:
+    """The case whose time history the figure shows: the first rotor fault (else the first)."""
+    return next((n for n in names if n.startswith("rotor")), names[0])
+
+
+def fly_case(run: SuiteRun, case: tuple[str, str, bool]) -> dict[str, Any]:
+    """One (scenario, controller) of the suite: its row and, when ``trace``, the time history
+    the figure draws (:func:`trace`)."""
+    name, ctrl, with_trace = case
+    result = run_simulation(
+        run.profile, ctrl, seed=run.seed, model_error=scenario(name).error, **run.sim_options
+    )
+    out: dict[str, Any] = {"row": row(scenario(name), result)}
+    if with_trace:
+        out["trace"] = trace(result)
+    return out
+
+
+def trace(result: SimResult) -> dict[str, list[float]]:
+    """The time history of the figure: time, |position error| and the adaptive-gain norms."""
+    import numpy as np
+
+    err = np.linalg.norm(result.pos_ned_m - result.pos_sp_ned_m, axis=1)
+    out = {"t_s": [float(t) for t in result.t_s], "error_m": [float(e) for e in err]}
+    for key in ("k_long_norm", "k_lat_norm", "k_dyn_norm"):
+        values = result.diagnostics.get(key)
+        if values is not None and np.nanmax(np.abs(values)) > 0:
+            out[key] = [float(v) for v in values]
+    return out
+
+
 def run_suite(
     names: Sequence[str],
     controllers: Sequence[str] = ("baseline", "mrac"),
     profile: str = "hover",
     seed: int = 0,
-    progress: Callable[[str, str], None] | None = None,
+    options: StudyOptions = StudyOptions(workers=1),  # noqa: B008 (frozen)
+    journal: bool = False,
     **sim_options: Any,
-) -> tuple[list[dict[str, Any]], dict[tuple[str, str], SimResult]]:
-    """Fly every scenario with every controller (same seed); rows and the results by
-    (scenario, controller)."""
-    rows: list[dict[str, Any]] = []
-    results: dict[tuple[str, str], SimResult] = {}
+) -> tuple[list[dict[str, Any]], dict[tuple[str, str], dict[str, list[float]]]]:
+    """Fly every scenario with every controller (same seed), on the study executor; the rows,
+    and the traces of the figure's case by (scenario, controller). ``journal`` (or
+    ``options.resume`` / ``options.journal``) journals the cases as they finish."""
     for name in names:
-        case = scenario(name)
-        for ctrl in controllers:
-            if progress is not None:
-                progress(name, ctrl)
-            result = run_simulation(profile, ctrl, seed=seed, model_error=case.error, **sim_options)
-            results[(name, ctrl)] = result
-            rows.append(row(case, result))
-    return rows, results
+        scenario(name)
+    shown = fault_case(names)
+    cases = [(n, c, n == shown) for n in names for c in controllers]
+    book = None
+    if journal or options.resume or options.journal is not None:
+        header = {
+            "kind": "uncertainty-suite",
+            "cases": [[n, c] for n, c, _ in cases],
+            "profile": profile,
+            "seed": seed,
+            "sim_options": {k: v for k, v in sorted(sim_options.items())},
+        }
+        book = open_study_journal(options.journal, header, options.resume)
+    try:
+        out = run_study(
+            functools.partial(fly_case, SuiteRun(profile, seed, dict(sim_options))),
+            cases,
+            options,
+            journal=book,
+            describe=lambda _i, case: {"scenario": case[0], "controller": case[1]},
+            label="uncertainty suite",
+        )
+        if book is not None:
+            book.finish()
+    finally:
+        if book is not None:
+            book.close()
+    rows = [o["row"] for o in out]
+    traces = {(n, c): o["trace"] for (n, c, _), o in zip(cases, out) if "trace" in o}
+    return rows, traces
 
 
 def compare(rows: list[dict[str, Any]], a: str = "baseline", b: str = "mrac") -> dict[str, Any]:
@@ -163,10 +229,11 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 
 def plot_suite(
-    rows: list[dict[str, Any]], results: dict[tuple[str, str], SimResult], path: Path
+    rows: list[dict[str, Any]], traces: dict[tuple[str, str], dict[str, list[float]]], path: Path
 ) -> None:
     """PNG: worst-axis RMS per scenario and controller (crashes hatched), and the adaptive-gain
-    norms and tracking error over time of the first rotor-fault case."""
+    norms and tracking error over time of the first rotor-fault case (:func:`run_suite`'s
+    traces)."""
     if path.suffix.lower() != ".png":
         raise ConfigError(f"--plot {path}: expected a .png file name")
     import matplotlib
@@ -190,17 +257,16 @@ def plot_suite(
     axes[0].set_yscale("log")
     axes[0].set_ylabel("worst-axis RMS, cm (hatched: crashed)")
     axes[0].legend()
-    fault = next((n for n in names if n.startswith("rotor")), names[0])
+    fault = fault_case(names)
     ax = axes[1]
     for c in ctrls:
-        res = results.get((fault, c))
-        if res is None:
+        tr = traces.get((fault, c))
+        if tr is None:
             continue
-        err = np.linalg.norm(res.pos_ned_m - res.pos_sp_ned_m, axis=1)
-        ax.plot(res.t_s, 100 * err, label=f"{c}: |position error|, cm")
+        ax.plot(tr["t_s"], 100 * np.asarray(tr["error_m"]), label=f"{c}: |position error|, cm")
         for key in ("k_long_norm", "k_lat_norm", "k_dyn_norm"):
-            if key in res.diagnostics and np.nanmax(np.abs(res.diagnostics[key])) > 0:
-                ax.plot(res.t_s, res.diagnostics[key], "--", label=f"{c}: {key}")
+            if key in tr:
+                ax.plot(tr["t_s"], tr[key], "--", label=f"{c}: {key}")
     ax.set_yscale("symlog", linthresh=1e-2)
     ax.set_xlabel("t, s")
     ax.set_title(f"{fault}: tracking error and adaptive-gain norms")

@@ -21,7 +21,8 @@ it arrives, so an interrupted study resumes from its journal and ends with the s
 lost worker loses no run: when a local worker process dies the pool is rebuilt and every chunk
 not yet returned is sent again; on Dask the scheduler reschedules a dead worker's chunks, and a
 chunk that still fails for a lost worker (``KilledWorker``, a closed connection) is resubmitted.
-A run that raises is a failure: it is counted on the progress bar, not journalled, and the study
+A run that raises a user error (:class:`flight.errors.QrbpError`: a bad parameter, which every run
+would refuse) stops the study with that one line. A run that raises anything else is a failure: it is counted on the progress bar, not journalled, and the study
 ends with a :class:`StudyError` naming it after every other run is done (``--resume`` then reruns
 only the failed runs).
 """
@@ -47,6 +48,8 @@ MAX_CHUNK = 32
 """At most this many runs per chunk (a killed worker or an interrupt loses at most a chunk)."""
 CHUNKS_PER_WORKER = 4
 """Chunks per worker: enough to balance uneven runs, few enough to keep scheduling cheap."""
+CONNECT_TIMEOUT_S = 10.0
+"""How long to wait for a Dask scheduler to answer."""
 MAX_LOSSES = 5
 """A chunk (Dask) or the pool (local) may lose its worker this many times in a row."""
 
@@ -96,7 +99,14 @@ def chunk_size(n_runs: int, parallel: int) -> int:
     return max(1, min(MAX_CHUNK, math.ceil(n_runs / (CHUNKS_PER_WORKER * max(parallel, 1)))))
 
 
-# (index, ok, result or error text, seconds)
+@dataclass(frozen=True)
+class _Refused:
+    """A run raised a user error (QrbpError): the study stops with its one line."""
+
+    text: str
+
+
+# (index, ok, result or error text or _Refused, seconds)
 Record = tuple[int, bool, Any, float]
 Chunk = list[tuple[int, Any]]
 
@@ -108,6 +118,8 @@ def run_chunk(fn: Callable[[Any], Any], chunk: Chunk) -> list[Record]:
         t0 = time.perf_counter()
         try:
             value = fn(param)
+        except QrbpError as err:  # a bad parameter: every run would refuse it
+            out.append((index, False, _Refused(str(err)), time.perf_counter() - t0))
         except Exception as err:  # a failed run is data; the study goes on
             text = f"{type(err).__name__}: {err}"
             tb = traceback.format_exc(limit=-3)
@@ -145,6 +157,8 @@ def run_study(
 
     def on_records(records: Iterable[Record]) -> None:
         for index, ok, value, seconds in records:
+            if not ok and isinstance(value, _Refused):
+                raise ConfigError(value.text)
             if not ok:
                 failures[index] = str(value)
                 bar.advance(ok=False, seconds=seconds)
@@ -277,7 +291,7 @@ def _run_dask(
             f"--cluster {options.cluster}: needs the 'distributed' package (pip install distributed)"
         ) from None
     try:
-        client = Client(options.cluster, timeout=10, set_as_default=False)
+        client = Client(options.cluster, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError) as err:
         raise ConfigError(
             f"--cluster {options.cluster}: cannot reach the scheduler: {err}"

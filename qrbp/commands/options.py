@@ -351,3 +351,62 @@ def vehicle_file(parser: argparse.ArgumentParser) -> None:
         metavar="TOML",
         help="vehicle TOML for the rotor geometry (default: the thesis vehicle)",
     )
+
+
+def study(
+    parser: argparse.ArgumentParser,
+    *,
+    journal: bool = True,
+    resume_help: str = "continue the interrupted study from its journal (give the same options)",
+) -> None:
+    """How a study's runs are executed (``flight.study.executor``): ``--workers N``,
+    ``--cluster tcp://HOST:8786``, ``--resume`` and (``journal``) ``--journal FILE``."""
+    group = parser.add_argument_group("study execution (Monte Carlo, suites, sweeps)")
+    group.add_argument(
+        "--workers",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="local worker processes for the runs (default: the cores; 1: in this process)",
+    )
+    group.add_argument(
+        "--cluster",
+        default=None,
+        metavar="tcp://HOST:8786",
+        help="run on a Dask distributed cluster: 'dask scheduler' on HOST, then "
+        "'dask worker tcp://HOST:8786 --nthreads 1' on each machine",
+    )
+    group.add_argument("--resume", action="store_true", help=resume_help)
+    if journal:
+        group.add_argument(
+            "--journal",
+            type=Path,
+            default=None,
+            metavar="FILE",
+            help="journal of the finished runs (default: one file per study under "
+            "$XDG_CACHE_HOME/qrbp/studies, else .cache/qrbp/studies in the home folder)",
+        )
+
+
+def study_options(args: argparse.Namespace, *, progress: bool) -> Any:
+    """The ``flight.study.executor.StudyOptions`` of the :func:`study` options in ``args``."""
+    from flight.study.executor import StudyOptions
+
+    return StudyOptions(
+        workers=args.workers,
+        cluster=args.cluster,
+        resume=args.resume,
+        journal=getattr(args, "journal", None),
+        progress=progress,
+    )
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value

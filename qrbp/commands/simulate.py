@@ -85,6 +85,7 @@ def register(parser: argparse.ArgumentParser) -> None:
         help="fly N vehicles sampled in mass x[1, 1.15], inertia x[0.7, 1.3], wing x[0.8, 1.2]; "
         "report the fraction stable and the distribution of each RMS",
     )
+    options.study(parser)
     options.seed(parser, help="sensor-noise seed (the first of --monte-carlo's)")
     options.rate(parser)
     parser.add_argument("--physics-hz", type=float, default=1000.0, metavar="HZ",
@@ -193,16 +194,17 @@ def _run_suite(args: argparse.Namespace) -> int:
     plot = args.plot or Path(f"{args.suite}-suite.png")
     controllers = _compared(args.compare) if args.compare else ("baseline", "mrac")
     quiet = args.json or not sys.stderr.isatty()
-    rows, results = run_suite(
+    rows, traces = run_suite(
         names,
         controllers,
         profile=args.profile,
         seed=args.seed,
-        progress=None if quiet else lambda n, c: print(f"  {n} / {c}", file=sys.stderr),
+        options=options.study_options(args, progress=not quiet),
+        journal=True,
         controller_rate_hz=args.rate_hz,
         physics_hz=args.physics_hz,
     )
-    plot_suite(rows, results, plot)
+    plot_suite(rows, traces, plot)
     verdict = compare(rows, controllers[0], controllers[-1])
     if args.json:
         print(
@@ -232,23 +234,21 @@ def _compared(text: str) -> tuple[str, ...]:
 def _run_monte_carlo(args: argparse.Namespace) -> int:
     from flight.monte_carlo import run_monte_carlo
 
-    _, calibration_options = _calibration(args)
-    bar = None if args.json or not sys.stderr.isatty() else _Bar()
-    try:
-        report = run_monte_carlo(
-            args.monte_carlo,
-            profile=args.profile,
-            controller=args.controller,
-            seed=args.seed,
-            stand=args.stand,
-            controller_rate_hz=args.rate_hz,
-            physics_hz=args.physics_hz,
-            progress=(lambda i, n: bar.update(i, n)) if bar is not None else None,
-            controller_options=calibration_options,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
+    cal_file, calibration_options = _calibration(args)
+    report = run_monte_carlo(
+        args.monte_carlo,
+        profile=args.profile,
+        controller=args.controller,
+        seed=args.seed,
+        stand=args.stand,
+        controller_rate_hz=args.rate_hz,
+        physics_hz=args.physics_hz,
+        model_error=_monte_carlo_error(args),
+        controller_options=calibration_options,
+        options=options.study_options(args, progress=not args.json and sys.stderr.isatty()),
+        journal=True,
+        header_extra={"calibration_sha256": cal_file.sha256 if cal_file else None},
+    )
     if args.json:
         print(json.dumps(report))
     else:
@@ -263,11 +263,34 @@ def _run_monte_carlo(args: argparse.Namespace) -> int:
     return 0 if report["n_unstable"] == 0 else 1
 
 
+def _monte_carlo_error(args: argparse.Namespace) -> ModelError:
+    """The model error every Monte-Carlo vehicle shares. Its mass, inertia and wing scales
+    multiply the box's sample: each is the option when given, else a --scenario's scale relative
+    to the default error (mass-160: 1.6 / 1.15), else 1."""
+    from dataclasses import replace
+
+    from flight.uncertainty_suite import DEFAULT_ERROR
+
+    err = model_error_of(args)
+    scales = {}
+    for key in ("mass_scale", "inertia_scale", "aero_scale"):
+        given = getattr(args, key)
+        if given is not None:
+            scales[key] = given
+        elif args.scenario:
+            scales[key] = getattr(err, key) / getattr(DEFAULT_ERROR, key)
+        else:
+            scales[key] = 1.0
+    return replace(err, **scales)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.plot is not None and args.plot.suffix.lower() != ".png":
         raise ConfigError(f"--plot {args.plot}: expected a .png file name")
     if args.suite:
         return _run_suite(args)
+    if args.monte_carlo is None:
+        _refuse_study_options(args)
     err = model_error_of(args)
     if args.monte_carlo is not None:
         return _run_monte_carlo(args)
@@ -318,6 +341,13 @@ def _simulate(
     finally:
         if bar is not None:
             bar.close()
+
+
+def _refuse_study_options(args: argparse.Namespace) -> None:
+    for option, value in (("--workers", args.workers), ("--cluster", args.cluster),
+                          ("--resume", args.resume), ("--journal", args.journal)):  # fmt: skip
+        if value:
+            raise ConfigError(f"{option} runs a study: give --monte-carlo N or --suite NAME")
 
 
 def _run_compare(args: argparse.Namespace, err: ModelError) -> int:

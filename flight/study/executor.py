@@ -136,6 +136,7 @@ def run_study(
     *,
     journal: Journal | None = None,
     describe: Callable[[int, Any], dict[str, Any]] | None = None,
+    on_result: Callable[[int, Any], None] | None = None,
     label: str = "study",
 ) -> list[Any]:
     """``[fn(p) for p in params]``, run as ``options`` says; see the module docstring.
@@ -145,7 +146,7 @@ def run_study(
     journal holds are taken from it, every new result is written to it as its chunk arrives
     (``describe(index, param)`` is the step recorded with it), and every result is returned as
     the journal holds it (JSON round trip), so a resumed study returns what an uninterrupted one
-    does.
+    does. ``on_result(index, result)`` is called in this process as each new result arrives.
     """
     n = len(params)
     results: dict[int, Any] = {}
@@ -168,6 +169,8 @@ def run_study(
                 step = describe(index, params[index]) if describe is not None else {}
                 journal.step_done(index, step, value)
             results[index] = value
+            if on_result is not None:
+                on_result(index, value)
             bar.advance(ok=True, seconds=seconds)
 
     bar = _Bar(label, n, len(results), options.progress)

@@ -162,6 +162,8 @@ def run_study(
                 raise ConfigError(value.text)
             if not ok:
                 failures[index] = str(value)
+                if journal is not None:  # the traceback, for the record (not a finished run)
+                    journal.event("run failed", index=index, error=str(value))
                 bar.advance(ok=False, seconds=seconds)
                 continue
             if journal is not None:
@@ -189,10 +191,8 @@ def run_study(
     if failures:
         first = min(failures)
         head = failures[first].splitlines()[0]
-        raise StudyError(
-            f"{label}: {len(failures)} of {n} runs failed (run {first}: {head}); "
-            "the others are journalled, --resume reruns the failed ones"
-        )
+        kept = "; the others are journalled, --resume reruns the failed ones" if journal else ""
+        raise StudyError(f"{label}: {len(failures)} of {n} runs failed (run {first}: {head}){kept}")
     return [results[i] for i in range(n)]
 
 
@@ -299,12 +299,14 @@ def _run_dask(
         raise ConfigError(
             f"--cluster {options.cluster}: cannot reach the scheduler: {err}"
         ) from None
+    futures: dict[Any, int] = {}
     try:
         threads = sum(client.nthreads().values()) or 1
         bar.parallel = threads
         size = options.chunk_size or chunk_size(len(todo), threads)
         chunks = dict(enumerate(_chunks(params, todo, size)))
-        futures = {client.submit(run_chunk, fn, c, pure=False): cid for cid, c in chunks.items()}
+        for cid, c in chunks.items():
+            futures[client.submit(run_chunk, fn, c, pure=False)] = cid
         losses = dict.fromkeys(chunks, 0)
         queue = as_completed(list(futures), loop=client.loop)
         for fut in queue:
@@ -325,7 +327,7 @@ def _run_dask(
             fut.release()
             on_records(records)
     except BaseException:
-        client.cancel(list(futures) if "futures" in locals() else [])
+        client.cancel(list(futures))
         raise
     finally:
         client.close()
@@ -353,7 +355,7 @@ class _Bar:
                 desc=label,
                 file=sys.stderr,
                 leave=False,
-                bar_format="{desc}: {n}/{total} runs |{bar}| {elapsed} {postfix}",
+                bar_format="{desc}: {n}/{total} runs |{bar}| {elapsed}{postfix}",
             )
             self._show()
 

@@ -39,6 +39,9 @@ examples:
   qrbp simulate --out run.mcap                    # MCAP log (Foxglove, qrbp log)
   qrbp simulate --profile transition --plot tr.png  # Fig. 5.1-5.4-style plot of the states
   qrbp simulate --monte-carlo 100 --json          # 100 uncertain vehicles: fraction stable, RMS
+  qrbp simulate --monte-carlo 1000 --workers 2 --rotor-efficiency 1=0.8  # on 2 processes
+  qrbp simulate --monte-carlo 1000 --cluster tcp://10.0.0.5:8786  # on a Dask cluster
+  qrbp simulate --monte-carlo 1000 --resume       # continue the same study after an interrupt
   qrbp simulate --mass-scale 1 --inertia-scale 1 --aero-scale 1   # the controller's own model
   qrbp simulate --rotor-efficiency 1=0.75 --compare baseline,mrac  # rotor 1 at 75 %, both
   qrbp simulate --cg-offset-m 0,0.02,0 --wind-mps 2,0,0          # CG 2 cm spanwise, 2 m/s wind

@@ -107,6 +107,8 @@ def test_failures_are_counted_journalled_apart_and_rerun_by_resume(tmp_path: Pat
                   StudyOptions(workers=2), journal=book)  # fmt: skip
     book.close()
     assert sorted(read_journal(path).completed) == [i for i in range(12) if i not in (3, 8)]
+    events = [json.loads(x) for x in path.read_text().splitlines() if '"type":"event"' in x]
+    assert sorted(e["index"] for e in events) == [3, 8] and "Traceback" in events[0]["error"]
     book = open_study_journal(path, header(), resume=True)
     out = run_study(functools.partial(fail_on, frozenset()), range(12), StudyOptions(workers=1),
                     journal=book)  # fmt: skip

@@ -3,6 +3,7 @@ vehicle as flown alone, the model-error options honoured, and a killed CLI study
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -43,7 +44,7 @@ def test_a_dask_cluster_gives_the_same_report(one_worker: dict, dask_cluster: st
 
 def test_every_vehicle_is_the_one_flown_alone() -> None:
     shared = MonteCarloStudy(profile=SHORT_HOVER, seed=3)
-    fleet = run_study(lambda i: fly_vehicle(shared, i), range(N), StudyOptions(workers=1))
+    fleet = run_study(functools.partial(fly_vehicle, shared), range(N), StudyOptions(workers=2))
     alone = fly_vehicle(shared, 2)
     assert fleet[2] == alone
     assert alone["uncertainty"] == {k: getattr(vehicle(3, 2), k) for k in alone["uncertainty"]}

@@ -1,4 +1,5 @@
-"""A Dask ``LocalCluster`` on loopback for the study tests (started once, shut down after)."""
+"""A Dask ``LocalCluster`` on loopback for the study tests (started once for the session, when a
+test first asks for it, and shut down after)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def dask_cluster() -> Iterator[str]:
     """The scheduler address of a 2-worker, 1-thread-each LocalCluster on 127.0.0.1."""
     from distributed import LocalCluster

@@ -102,6 +102,10 @@ def main() -> None:
 
     from distributed import LocalCluster
 
+    # the workers' statistical profiler samples the compute thread every 10 ms (measured here:
+    # 15.1 CPU-s with it against 10.8 without for the same 8 vehicles); off, as docs/ARCHITECTURE.md
+    # advises for study workers
+    os.environ.setdefault("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False")
     t0 = time.perf_counter()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster:  # fmt: skip

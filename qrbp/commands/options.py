@@ -755,3 +755,63 @@ def read_trajectory(path: Path) -> Any:
     from flight.trajectory.files import load_trajectory
 
     return load_trajectory(path)
+
+
+def study(
+    parser: argparse.ArgumentParser,
+    *,
+    journal: bool = True,
+    resume_help: str = "continue the interrupted study from its journal (give the same options)",
+) -> None:
+    """How a study's runs are executed (``flight.study.executor``): ``--workers N``,
+    ``--cluster tcp://HOST:8786``, ``--resume`` and (``journal``) ``--journal FILE``."""
+    group = parser.add_argument_group("study execution (Monte Carlo, suites, sweeps)")
+    group.add_argument(
+        "--workers",
+        type=count(1, 1024),
+        default=None,
+        metavar="N",
+        help="local worker processes for the runs (default: the cores; 1: in this process)",
+    )
+    group.add_argument(
+        "--cluster",
+        type=Text(_cluster_address),
+        default=None,
+        metavar="tcp://HOST:8786",
+        help="run on a Dask distributed cluster: 'dask scheduler' on HOST, then "
+        "'dask worker tcp://HOST:8786 --nthreads 1' on each machine",
+    )
+    group.add_argument("--resume", action="store_true", help=resume_help)
+    if journal:
+        group.add_argument(
+            "--journal",
+            type=OutputFile((".jsonl",)),
+            default=None,
+            metavar="FILE",
+            help="journal of the finished runs (default: one file per study under "
+            "$XDG_CACHE_HOME/qrbp/studies, else .cache/qrbp/studies in the home folder)",
+        )
+
+
+def study_options(args: argparse.Namespace, *, progress: bool) -> Any:
+    """The ``flight.study.executor.StudyOptions`` of the :func:`study` options in ``args``."""
+    from flight.study.executor import StudyOptions
+
+    return StudyOptions(
+        workers=args.workers,
+        cluster=args.cluster,
+        resume=args.resume,
+        journal=getattr(args, "journal", None),
+        progress=progress,
+    )
+
+
+def _cluster_address(text: str) -> str:
+    """A Dask scheduler address ``tcp://HOST:PORT``; a one-line error otherwise."""
+    from flight.errors import ConfigError
+
+    scheme, _, rest = text.partition("://")
+    host, _, port = rest.rpartition(":")
+    if scheme != "tcp" or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError(f"expected a scheduler address tcp://HOST:PORT, got {text!r}")
+    return text

@@ -47,6 +47,8 @@ from flight.sim import make_simulator
 from flight.sim._kernel import NX, X_N, X_POS, X_Q, X_VEL, X_W
 from flight.sim.model_error import NOMINAL_VEHICLE, ModelError
 from flight.sim.simulator import EstimatorConfig, Simulator
+from flight.trajectory.flight_area import FlightArea
+from flight.trajectory.preflight import VehicleLimits, check_trajectory
 from flight.types import ActuatorInputs, FlightController, Trajectory
 
 Array = NDArray[np.float64]
@@ -233,6 +235,9 @@ def run_simulation(
     name, traj = _trajectory(profile)
     # the controller knows the nominal vehicle, not the scaled one
     nominal = _nominal(params)
+    # the one pre-flight check; a simulated vehicle has no field around it (ground and duration
+    # hold, and what the vehicle can follow)
+    check_trajectory(traj, name, FlightArea.simulation(), VehicleLimits.of(nominal))
     if isinstance(controller, str) or controller is None:
         options = dict(controller_options or {})
         if (controller or DEFAULT_CONTROLLER) != SIM_CONTROLLER:

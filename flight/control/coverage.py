@@ -12,7 +12,9 @@ Two verdicts per map: the needed range reaching outside the map's domain (valid 
 with monotonic range) is a *warning* (the controller clamps there and reports the map as
 saturated); the polynomial not being strictly monotonic over the part of the needed range that
 its valid range covers is a *refusal* (the inverse map folds back where the flight needs it, so a
-larger demand would command less).
+larger demand would command less), and so is a decreasing thrust map U1: more thrust always needs a
+larger U1 (eq. 4.3), and a decreasing map would command idle for a climb (the moment maps U2-U4
+keep either sign: their sign follows the rotor numbering of the rig, docs/thesis-decisions.md #1).
 """
 
 from __future__ import annotations
@@ -74,5 +76,11 @@ def check_coverage(calibration: Calibration, needs: WrenchNeeds) -> Coverage:
             refusals.append(
                 f"maps.{name}: not monotonic over the needed {pmap.input} range "
                 f"[{c_lo:.3g}, {c_hi:.3g}]"
+            )
+        elif name == "U1" and c_lo < c_hi and float(pmap(c_hi)) < float(pmap(c_lo)):
+            refusals.append(
+                f"maps.U1: decreasing over the needed {pmap.input} range [{c_lo:.3g}, {c_hi:.3g}] "
+                f"(U1 {float(pmap(c_lo)):.3g} -> {float(pmap(c_hi)):.3g}); expected more thrust "
+                "to need more U1"
             )
     return Coverage(tuple(warnings), tuple(refusals))

@@ -5,8 +5,9 @@ trajectory, vehicle URL, loop settings) into a :class:`PreparedFlight`: the cont
 one resolver (:mod:`flight.control.resolver`), the calibration read and validated through the one
 format (:mod:`flight.control.calibration_file`) and checked against what the trajectory needs
 (:mod:`flight.control.coverage`: refused in one line when a map folds back where needed, warned
-when the flight would reach beyond a map), the trajectory checked against the flight area
-(:mod:`flight.trajectory.flight_area`), and the log's metadata and attachments. Everything is
+when the flight would reach beyond a map), the trajectory through the one pre-flight check
+(:mod:`flight.trajectory.preflight`: flight area, what the vehicle can follow, duration, finite
+values), and the log's metadata and attachments. Everything is
 refused before anything arms. The same request gives the same metadata whichever front end made
 it; :meth:`PreparedFlight.open_recorder` and :meth:`PreparedFlight.runner` then use it.
 """
@@ -22,13 +23,14 @@ from pathlib import Path
 from typing import Any
 
 from flight.control.calibration_file import ATTACHMENT_NAME, CalibrationFile, read_calibration_file
-from flight.control.coverage import Coverage, check_coverage, wrench_needs
+from flight.control.coverage import Coverage
 from flight.control.resolver import resolve_controller, uses_calibration
-from flight.errors import CalibrationError, ConfigError
+from flight.errors import ConfigError
 from flight.runner.runner import ControllerRunner, LandingConfig, StartConfig
 from flight.runner.selection import Selection, check_selection
 from flight.runner.watchdog import WatchdogConfig
-from flight.trajectory.flight_area import FlightArea, check_flight_area
+from flight.trajectory.flight_area import FlightArea
+from flight.trajectory.preflight import VehicleLimits, calibration_coverage, check_trajectory
 from flight.types import FlightController, Trajectory
 
 CONFIG_ATTACHMENT = "config.json"
@@ -116,10 +118,7 @@ def load_checked_calibration(
 ) -> tuple[CalibrationFile, Coverage]:
     """Read ``path`` and check it covers ``trajectory``; a map folding back where needed raises."""
     cal_file = read_calibration_file(path)
-    needs = wrench_needs(trajectory, float(vehicle.mass_kg), vehicle.inertia_kgm2)
-    coverage = check_coverage(cal_file.calibration, needs)
-    if coverage.refusals:
-        raise CalibrationError(f"{cal_file.path}: {coverage.refusals[0]}; refusing to fly it")
+    coverage = calibration_coverage(cal_file.calibration, cal_file.path, trajectory, vehicle)
     return cal_file, coverage
 
 
@@ -147,7 +146,9 @@ def prepare_flight(request: FlightRequest, vehicle_model: Any = None) -> Prepare
 
     vehicle = vehicle_model if vehicle_model is not None else load_vehicle()
     label = _trajectory_label(request.trajectory_source)
-    area_summary = check_flight_area(request.trajectory, label, request.flight_area)
+    area_summary = check_trajectory(
+        request.trajectory, label, request.flight_area, VehicleLimits.of(vehicle)
+    )
     selection = check_selection(request.controller, request.gain_set, request.rate_hz)
     name = selection.controller
     cal_file, coverage = calibration_for(name, request.calibration, request.trajectory, vehicle)

@@ -22,7 +22,9 @@ QGroundControl plan (``.plan``)
     metres about ``plannedHomePosition`` (local tangent plane; the plans span metres to kilometres,
     where its error is far below GPS noise). Altitude frames 3 (relative) and 10 (terrain, taken as
     relative) give down = -alt; frame 0 (AMSL) gives down = -(alt - home alt). A missing latitude or
-    longitude (null or 0, as QGC writes for take-off) keeps the previous horizontal position.
+    longitude (null or 0, as QGC writes for take-off) keeps the previous horizontal position, a null
+    altitude the previous altitude; any other value that is not a finite number (``"two"``, NaN)
+    is refused naming the field, never read as 0.
     Decision: the mission is flown as rest-to-rest pieces split at each hold (param 1 of a waypoint,
     or a loiter time) and at the end; each piece is a clamped cubic spline (zero velocity at both
     ends, C2 inside) through its waypoints, with segment times = distance / speed and the first and
@@ -411,7 +413,11 @@ def _plan_waypoints(
             item, params, current, (lat0, lon0, alt0), f"{name}: field '{where}"
         )
         hold = params[0] if cmd in (MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LOITER_TIME) else 0.0
-        hold_s = float(hold) if _is_number(hold) else 0.0
+        if hold is not None and not _is_number(hold):
+            raise ConfigError(
+                f"{name}: field '{where}.params[0]' = {hold!r}; expected a hold time in s or null"
+            )
+        hold_s = float(hold) if hold is not None else 0.0
         if hold_s < 0:
             raise ConfigError(
                 f"{name}: field '{where}.params[0]' = {hold!r}; expected a hold time >= 0 s"
@@ -431,6 +437,10 @@ def _plan_position(
     lat, lon, alt = params[4], params[5], params[6]
     frame = item.get("frame", 3)
     north, east = float(previous[0]), float(previous[1])
+    for k, v in ((4, lat), (5, lon), (6, alt)):
+        if v is not None and not _is_number(v):  # null is "not given", anything else a number
+            what = ("latitude in degrees", "longitude in degrees", "altitude in m")[k - 4]
+            raise ConfigError(f"{where}.params[{k}]' = {v!r}; expected a {what} or null")
     if _is_number(lat) and _is_number(lon) and not (lat == 0 and lon == 0):
         if not (-90 <= lat <= 90 and -180 <= lon <= 180):
             raise ConfigError(

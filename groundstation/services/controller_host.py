@@ -26,7 +26,7 @@ from flight.control.resolver import uses_calibration
 from flight.errors import LinkError, QrbpError, SafetyError
 from flight.link.vehicle import FlightMode
 from flight.model.params import load_vehicle
-from flight.runner.session import FlightRequest, load_checked_calibration, prepare_flight
+from flight.runner.session import FlightRequest, prepare_flight
 from groundstation.services.calibrations import CalibrationCatalog
 from groundstation.services.connection import VehicleConnection
 from groundstation.services.errors import ActionRefused
@@ -173,16 +173,20 @@ class ControllerHost:
         return ArmCheck(not problems, tuple(problems), summary)
 
     def _calibration_check(self, entry: Any, problems: list[str]) -> tuple[str, tuple[str, ...]]:
-        """The calibration the next flight flies, checked against the selected trajectory."""
+        """The next flight assembled as :meth:`arm` will (the one pre-flight check of the
+        trajectory, the choice, the calibration against the trajectory); what it refuses is a
+        problem, its warnings are shown."""
         path = self.calibrations.selected_path
-        if entry is None or not uses_calibration(self._choice.name):
+        if entry is None:
             return path.name, ()
         try:
-            _, coverage = load_checked_calibration(path, entry.trajectory, load_vehicle())
+            flight = prepare_flight(self.flight_request(entry), load_vehicle())
         except QrbpError as err:
             problems.append(str(err))
             return path.name, ()
-        return path.name, coverage.warnings
+        if not uses_calibration(self._choice.name):
+            return "(none: the controller flies no thrust maps)", ()
+        return path.name, flight.coverage.warnings
 
     def flight_request(self, entry: Any) -> FlightRequest:
         """What the next flight asks for, in the terms ``qrbp fly`` uses (same log metadata)."""

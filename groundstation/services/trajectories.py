@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 
 from flight.errors import ConfigError
 from flight.trajectory.files import parse_trajectory
-from flight.trajectory.flight_area import FlightArea, check_flight_area, sample_positions
+from flight.trajectory.flight_area import FlightArea, sample_positions
+from flight.trajectory.preflight import check_trajectory
 from flight.trajectory.profiles import get_profile, profile_help
 from flight.types import Trajectory
 
@@ -85,7 +86,7 @@ class TrajectoryStore:
         source: dict[str, Any],
         files: dict[str, bytes] | None = None,
     ) -> TrajectoryEntry:
-        summary = check_flight_area(traj, name, self.area)
+        summary = check_trajectory(traj, name, self.area)
         _, preview = sample_positions(traj, self._preview_points)
         with self._lock:
             entry = TrajectoryEntry(

@@ -167,16 +167,18 @@ def test_store_refuses_bad_files_with_the_readers_message() -> None:
 
 def test_store_enforces_the_flight_area() -> None:
     store = TrajectoryStore(area=FlightArea(max_altitude_m=2.0, max_horizontal_m=5.0))
-    with pytest.raises(ConfigError, match="altitude 3.00 m exceeds the flight-area limit 2 m"):
+    with pytest.raises(ConfigError, match=r"t = 4\.0\d s: z: above the ceiling: altitude 2\.0\d* m "
+                       r"exceeds the ceiling 2 m"):  # fmt: skip
         store.add_profile("hover", altitude_m=3.0)
-    with pytest.raises(ConfigError, match="horizontal distance 6.00 m exceeds"):
+    with pytest.raises(ConfigError, match=r"t = 7\.0\d s: x-y: distance from home 6 m exceeds"):
         store.add_profile("forward")
-    below = "# frame: NED\nt_s,x_m,y_m,z_m\n0,0,0,0\n2,0,0,1\n"
-    with pytest.raises(ConfigError, match="depth below the start point 1.00 m"):
+    below = "# frame: NED\nt_s,x_m,y_m,z_m\n0,0,0,0\n20,0,0,1\n"
+    with pytest.raises(ConfigError, match=r"under\.csv: t = \d\.\d\d s: z: below the ground"):
         store.upload("under.csv", below.encode())
-    fast = "# frame: NED\nt_s,x_m,y_m,z_m\n0,0,0,0\n0.1,0,0,-1.9\n"
-    with pytest.raises(ConfigError, match="speed .* m/s exceeds"):
-        TrajectoryStore(area=FlightArea(max_speed_m_s=5.0)).upload("fast.csv", fast.encode())
+    fast = "# frame: NED\nt_s,x_m,y_m,z_m\n0,0,0,0\n1,0,4,-1\n"
+    with pytest.raises(ConfigError, match=r"x-y: horizontal speed .* m/s exceeds the limit 3 m/s"):
+        TrajectoryStore(area=FlightArea(max_speed_m_s=3.0)).upload("fast.csv", fast.encode())
+    assert store.entries() == []
 
 
 def test_store_refuses_huge_uploads() -> None:

@@ -440,7 +440,7 @@ def _plan_position(
     for k, v in ((4, lat), (5, lon), (6, alt)):
         if v is not None and not _is_number(v):  # null is "not given", anything else a number
             what = ("latitude in degrees", "longitude in degrees", "altitude in m")[k - 4]
-            raise ConfigError(f"{where}.params[{k}]' = {v!r}; expected a {what} or null")
+            raise ConfigError(f"{where}.params[{k}]' = {v!r}; expected a number ({what}) or null")
     if _is_number(lat) and _is_number(lon) and not (lat == 0 and lon == 0):
         if not (-90 <= lat <= 90 and -180 <= lon <= 180):
             raise ConfigError(

@@ -79,7 +79,7 @@ class VehicleLimits:
 @dataclass(frozen=True, order=True)
 class Violation:
     t_s: float
-    rank: int  # at the same time: position before speed before acceleration
+    rank: int  # at the same time: values, area, steps, speed and acceleration, duration
     text: str
 
 
@@ -96,7 +96,7 @@ def check_trajectory(
         found.append(
             Violation(
                 area.max_duration_s,
-                3,
+                4,
                 f"t = {area.max_duration_s:g} s: duration {duration:.6g} s exceeds the limit "
                 f"{area.max_duration_s:g} s",
             )
@@ -240,6 +240,7 @@ def _steps(
         if t_fine[b] - t_fine[a] > STEP_WINDOW_S:
             break
         size = float(np.linalg.norm(p_fine[b] - p_fine[a]))
+        excluded[k] = excluded[k + 1] = True
         if size > lim.max_step_m:
             out.append(
                 Violation(
@@ -250,7 +251,6 @@ def _steps(
                 )
             )
             break
-        excluded[k] = excluded[k + 1] = True
     return out, excluded
 
 
@@ -280,7 +280,7 @@ def _speeds(
                 out.append(
                     Violation(
                         float(t[i]),
-                        2,
+                        3,
                         f"t = {t[i]:.2f} s: {axis}: {what} {value[i]:.6g} m/s exceeds the limit "
                         f"{limit:g} m/s",
                     )
@@ -303,7 +303,7 @@ def _accelerations(
             out.append(
                 Violation(
                     float(times[i]),
-                    2,
+                    3,
                     f"t = {times[i]:.2f} s: {axis}: {what} {value[i]:.6g} m/s^2 exceeds the limit "
                     f"{limit:.3g} m/s^2",
                 )

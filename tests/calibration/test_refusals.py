@@ -27,7 +27,13 @@ def _fold_u1_at_20_n(doc: dict[str, Any]) -> None:
     u1["monotonic_range"] = [0.0, 19.9]
 
 
+def _decreasing_u1(doc: dict[str, Any]) -> None:
+    """U1 = 0.9 - 0.01 T: strictly monotonic (a valid file), but more thrust commands less."""
+    doc["maps"]["U1"].update(coefficients=[0.9, -0.01, 0.0])
+
+
 BAD: dict[str, tuple[Callable[[dict[str, Any]], None], str]] = {
+    "decreasing U1": (_decreasing_u1, "maps.U1: decreasing over the needed thrust_n range"),
     "malformed": (
         lambda d: d["maps"]["U2"].__setitem__("coefficients", "fast"),
         "maps.U2.coefficients: expected a list of numbers",

@@ -71,6 +71,25 @@ brackets of Fig. 4.6-4.7, stop at about 35 deg; a run that reaches it has topple
 and is ``failed`` (the physics does not model the stop, so nothing after it is meaningful)."""
 
 
+TRACKING_BOUND_M = {"hover": 0.25, "forward": 2.5, "transition": 6.0}
+"""Largest per-axis position RMS (truth minus command) of a run that did what it was for, on the
+free stand, per built-in profile. Decision (docs/thesis-decisions.md "Honest outcomes"): about 10x
+the default controller's figure with the default model error for hover (0.014 m) and 1.5x for
+the forward step (1.71 m, the 6 m step's transient) and the transition (4.41 m, baseline's z);
+any other trajectory: :data:`TRACKING_BOUND_FRACTION` of its largest distance from the start,
+at least :data:`TRACKING_BOUND_MIN_M`."""
+TRACKING_BOUND_FRACTION = 0.4
+TRACKING_BOUND_MIN_M = 0.5
+ATTITUDE_BOUND_DEG = 10.0
+"""Largest per-axis attitude RMS of a run whose trajectory commands the attitude (the stand
+profiles; measured 2.5-3.3 deg for pendulum-sine on the pendulum, 41.6 deg on the free stand,
+where the vehicle sits on the ground and cannot roll 60 deg)."""
+CLIMB_ASKED_M = 0.2
+CLIMB_REACHED_FRACTION = 0.5
+"""On the free stand, a trajectory that climbs more than CLIMB_ASKED_M must reach at least this
+fraction of its highest commanded altitude, or the run never left the ground."""
+
+
 class SimStatus(enum.Enum):
     """How a simulation ended; ``reason`` is a readable sentence."""
 
@@ -78,7 +97,8 @@ class SimStatus(enum.Enum):
     DIVERGED = "diverged"
     CRASHED = "crashed"
     FAILED = "failed"
-    """on a stand: toppled onto the stand's hard stop."""
+    """did not do what the run was for: toppled onto a stand's hard stop, never left the ground
+    when asked to climb, or tracked outside the bound (:func:`outcome`)."""
     CONTROLLER_ERROR = "controller_error"
 
 
@@ -293,7 +313,7 @@ def _fly(
     modes: list[str] = []
     diags: list[dict[str, Any]] = []
     varying = sim.model_error.is_time_varying
-    status, reason = SimStatus.COMPLETED, "flew the whole trajectory"
+    status, reason = SimStatus.COMPLETED, "flew the whole trajectory within its tracking bound"
     airborne = False
     wall0 = time.perf_counter()
     ctrl.reset(sim.estimate())
@@ -347,7 +367,7 @@ def _fly(
     xs = np.array(states).reshape(len(states), NX)
     tab = np.array(rows, dtype=float).reshape(len(rows), 12)
     n_rot = xs[:, X_N : X_N + 4]
-    return SimResult(
+    result = SimResult(
         status=status,
         reason=reason,
         profile=profile_name,
@@ -372,6 +392,49 @@ def _fly(
         model_error=sim.model_error,
         diagnostics=_diagnostic_arrays(diags),
     )
+    if status is SimStatus.COMPLETED:
+        failed = outcome(result)
+        if failed is not None:
+            result = replace(result, status=SimStatus.FAILED, reason=failed)
+    return result
+
+
+def tracking_bound_m(profile: str, pos_sp_ned_m: Array) -> float:
+    """The position RMS bound of :data:`TRACKING_BOUND_M` for ``profile``'s commanded positions."""
+    if profile in TRACKING_BOUND_M:
+        return TRACKING_BOUND_M[profile]
+    extent = float(np.max(np.linalg.norm(pos_sp_ned_m, axis=1), initial=0.0))
+    return max(TRACKING_BOUND_MIN_M, TRACKING_BOUND_FRACTION * extent)
+
+
+def outcome(r: SimResult) -> str | None:
+    """Why a run that flew to its end did not do what it was for, or None (it did)."""
+    if not len(r.t_s):
+        return "no controller tick ran"
+    commanded_att = np.all(np.isfinite(r.attitude_cmd_rad), axis=1)
+    if np.any(commanded_att):
+        rms = r.rms_deg()
+        axis = max(rms, key=lambda k: rms[k])
+        if rms[axis] > ATTITUDE_BOUND_DEG:
+            return (
+                f"did not follow the commanded attitude: {axis} RMS {rms[axis]:.1f} deg exceeds "
+                f"the bound {ATTITUDE_BOUND_DEG:g} deg on the {r.stand} stand"
+            )
+    if r.stand != "free":
+        return None  # a stand holds the position: only the attitude is flown
+    asked = float(np.max(-r.pos_sp_ned_m[:, 2]))
+    reached = float(np.max(-r.pos_ned_m[:, 2]))
+    if asked > CLIMB_ASKED_M and reached < CLIMB_REACHED_FRACTION * asked:
+        return (
+            f"never left the ground: reached {reached:.2f} m of the commanded {asked:.2f} m "
+            f"(at least {CLIMB_REACHED_FRACTION * asked:.2f} m expected)"
+        )
+    rms_m = r.rms_m()
+    axis = max(rms_m, key=lambda k: rms_m[k])
+    bound = tracking_bound_m(r.profile, r.pos_sp_ned_m)
+    if rms_m[axis] > bound:
+        return f"tracked outside the bound: {axis} RMS {rms_m[axis]:.3f} m exceeds {bound:.3g} m"
+    return None
 
 
 def _diagnostic_arrays(rows: list[dict[str, Any]]) -> dict[str, Array]:

@@ -28,7 +28,7 @@ from bench.plans.stand import (
 )
 from bench.rig import load_rig
 from bench.runlog import read_results
-from flight.errors import ConfigError
+from flight.errors import CalibrationError, ConfigError
 
 FAST_TICK_S = 0.05
 """Runner tick of the simulated stand in simulated time: each tick is one lockstep setpoint
@@ -235,9 +235,12 @@ def _open_recorder(run: StandRun, rig: Any, plan: Any) -> Any:
         while (run.out / f"run.{n}.mcap").exists():
             n += 1
         path.rename(run.out / f"run.{n}.mcap")
+    from bench.plans.stand import expected_samples
+
     attachments = {Path(rig.source).name: Path(rig.source).read_bytes()}
     meta = {"config": {"rig": rig.name, "plan": plan.name, "fingerprint": plan.fingerprint(),
-                       "sim": run.sim, "fast": run.fast}}  # fmt: skip
+                       "sim": run.sim, "fast": run.fast,
+                       "expected_samples": expected_samples(plan)}}  # fmt: skip
     return Recorder(path, "bench", meta, attachments)
 
 
@@ -264,13 +267,91 @@ def summarize(result: Any, out: Path, plan: Any) -> dict[str, Any]:
     }
 
 
-def _fit(results: Any, vehicle: Path | None) -> Any:
+def _fit(results: Any, vehicle: Path | None, experiments: Any = EXPERIMENTS) -> Any:
     params = None
     if vehicle is not None:
         from flight.model.params import load_vehicle
 
         params = load_vehicle(vehicle)
-    return fit_stand(results, arms_from_vehicle(params))
+    return fit_stand(results, arms_from_vehicle(params), experiments)
+
+
+class PartialFit(ConfigError):
+    """A fit from part of a run (a map missing or fitted from fewer samples than the plan took);
+    refused unless asked for (``--allow-partial``), and then marked in the calibration file."""
+
+
+def fit_completeness(results: Any, meta: dict[str, str], source: Path) -> dict[str, Any] | None:
+    """What is missing from ``results`` against what the run's plan took (None: nothing).
+
+    The plan's samples per experiment are in the journal header and the run log's ``config``
+    (``expected_samples``); a log without them (older runs) is checked for the experiments its
+    plan names. Returns the calibration file's ``partial`` record: ``reason`` and, per map,
+    ``{"samples": n, "expected": m}``.
+    """
+    from bench.fitting.reduce import MAP_OF
+
+    expected = _expected_samples(meta)
+    got: dict[str, int] = {}
+    for r in results:
+        got[r.point.experiment] = got.get(r.point.experiment, 0) + 1
+    maps: dict[str, dict[str, int]] = {}
+    problems = []
+    for exp, n_expected in expected.items():
+        n = got.get(exp, 0)
+        name = MAP_OF[exp][0]  # type: ignore[index]
+        if n < n_expected:
+            maps[name] = {"samples": n, "expected": n_expected}
+            problems.append(
+                f"{name} not fitted (0 of {n_expected} samples)"
+                if n == 0
+                else f"{name} from {n} of {n_expected} samples"
+            )
+    if not problems:
+        return None
+    hint = ""
+    if source.suffix == ".mcap" and (source.parent / "journal.jsonl").is_file():
+        hint = (
+            f"; the journal {source.parent / 'journal.jsonl'} holds every sample of a resumed run"
+        )
+    return {"reason": f"{source}: failed: partial: {'; '.join(problems)}{hint}", "maps": maps}
+
+
+def _expected_samples(meta: dict[str, str]) -> dict[str, int]:
+    raw = meta.get("config.expected_samples") or meta.get("expected_samples")
+    if raw:
+        value = json.loads(raw)
+        if isinstance(value, dict):
+            return {str(k): int(v) for k, v in value.items()}
+    plan = meta.get("config.plan") or meta.get("plan") or ""
+    plan = json.loads(plan) if plan.startswith('"') else plan
+    if plan in EXPERIMENTS:
+        return {plan: 1}
+    if plan == "characterize":
+        return {e: 1 for e in EXPERIMENTS if e != "mz"}  # mz only on a rig with a torque cell
+    return {}
+
+
+def _fit_checked(
+    results: Any, meta: dict[str, str], source: Path, vehicle: Path | None, allow_partial: bool
+) -> tuple[Any, dict[str, Any] | None]:
+    partial = fit_completeness(results, meta, source)
+    if partial is not None and not allow_partial:
+        raise PartialFit(
+            f"{partial['reason']}; refusing to write it (--allow-partial writes it, marked partial)"
+        )
+    if partial is None:
+        return _fit(results, vehicle), None
+    fittable = []  # a partial map with too few samples to fit is left out, and said so
+    for exp in EXPERIMENTS:
+        try:
+            _fit(results, vehicle, (exp,))
+            fittable.append(exp)
+        except (ConfigError, CalibrationError) as err:
+            partial["reason"] += (
+                f"; {err}" if any(r.point.experiment == exp for r in results) else ""
+            )
+    return _fit(results, vehicle, tuple(fittable)), partial
 
 
 def fit_run(out: Path, rig_name: str, calib_root: Path, run: StandRun) -> dict[str, Any]:
@@ -278,12 +359,14 @@ def fit_run(out: Path, rig_name: str, calib_root: Path, run: StandRun) -> dict[s
     from flight.log.recorder import software_version
 
     journal = out / "journal.jsonl"
-    results, _ = read_results(journal)  # the journal holds every sample, resumed ones included
-    fit = _fit(results, run.vehicle)
+    results, meta = read_results(journal)  # the journal holds every sample, resumed ones included
+    fit, partial = _fit_checked(results, meta, journal, run.vehicle, allow_partial=False)
     log = out / "run.mcap"
     # a resumed run's MCAP holds only the last part; its journal holds every sample
     source = log if log.exists() and not run.resume else journal
-    path = write_fit_calibration(fit, rig_name, calib_root, source, software_version())
+    path = write_fit_calibration(
+        fit, rig_name, calib_root, source, software_version(), partial=partial
+    )
     summary: dict[str, Any] = {"calib_file": str(path), "maps": maps_summary(fit)}
     if run.plots:
         summary["plots"] = plots(fit, out)
@@ -297,24 +380,33 @@ def refit(
     out: Path | None = None,
     calib_root: Path = Path("calib_data"),
     vehicle: Path | None = None,
+    allow_partial: bool = False,
 ) -> dict[str, Any]:
-    """Refit the maps from a run log (.mcap) or journal (.jsonl); write a new calibration file."""
+    """Refit the maps from a run log (.mcap) or journal (.jsonl); write a new calibration file.
+
+    A log holding only part of its run (:func:`fit_completeness`) raises :class:`PartialFit`
+    unless ``allow_partial``; then the file is written with its ``partial`` record and the
+    summary's status is ``partial``."""
     from flight.log.recorder import software_version
 
     results, meta = read_results(log)
     rig_name = rig or meta.get("config.rig") or meta.get("rig") or "unknown-rig"
     rig_name = json.loads(rig_name) if rig_name.startswith('"') else rig_name
     out = out or log.parent
-    fit = _fit(results, vehicle)
-    path = write_fit_calibration(fit, rig_name, calib_root, log, software_version())
+    fit, partial = _fit_checked(results, meta, log, vehicle, allow_partial)
+    path = write_fit_calibration(
+        fit, rig_name, calib_root, log, software_version(), partial=partial
+    )
+    expected = sum(_expected_samples(meta).values())
     return {
         "calib_file": str(path),
         "points": len(results),
         "maps": maps_summary(fit),
         "plots": plots(fit, out),
-        "status": "completed",
+        "status": "partial" if partial else "completed",
+        "reason": partial["reason"] if partial else "",
         "steps_done": len(results),
-        "steps": len(results),
+        "steps": max(expected, len(results)),
         "wall_s": 0.0,
         "out": str(out),
     }

@@ -6,7 +6,7 @@ import hashlib
 import os
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from bench.fitting.maps import StandFit
@@ -48,12 +48,14 @@ def write_fit_calibration(
     source_log: Path | None,
     software_version: str,
     stamp: str | None = None,
+    partial: dict[str, Any] | None = None,
 ) -> Path:
     """A stand fit written as ``out_root/<rig>/<timestamp>.json`` through the one calibration
-    format (:mod:`flight.control.calibration_file`, validated and atomic); returns its path."""
+    format (:mod:`flight.control.calibration_file`, validated and atomic); returns its path.
+    ``partial``: the fit is from part of its run (the file's ``partial`` record)."""
     from flight.control.calibration_file import calibration_document, write_calibration
 
     doc = calibration_document(
-        fit.inverse, fit.forward, rig, source_log, software_version, fit.hysteresis()
+        fit.inverse, fit.forward, rig, source_log, software_version, fit.hysteresis(), partial
     )
     return write_calibration(doc, out_root, stamp)

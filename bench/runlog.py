@@ -28,7 +28,10 @@ def read_results(path: Path) -> tuple[list[PointResult], dict[str, str]]:
         results = [
             result_from_record(r["result"]) for r in state.completed.values() if r.get("result")
         ]
-        return results, {"rig": str(state.header.get("rig", ""))}
+        meta = {"rig": str(state.header.get("rig", "")), "plan": str(state.header.get("plan", ""))}
+        if isinstance(state.header.get("expected_samples"), dict):
+            meta["expected_samples"] = json.dumps(state.header["expected_samples"])
+        return results, meta
     return _read_mcap(path)
 
 
@@ -43,17 +46,19 @@ def _read_mcap(path: Path) -> tuple[list[PointResult], dict[str, str]]:
             for m in reader.iter_metadata():
                 meta.update({f"{m.name}.{k}": v for k, v in m.metadata.items()})
     except (McapError, ValueError, OSError, KeyError, AssertionError, EOFError):
-        records = _read_linear(path)  # cut-off file: recover every complete chunk
+        records, meta = _read_linear(path)  # cut-off file: recover every complete chunk
     if not records:
         raise LogFormatError(f"{path}: no {STEP_CHANNEL} samples (not a qrbp bench run log?)")
     return [result_from_record(r) for r in records], meta
 
 
-def _read_linear(path: Path) -> list[dict]:
-    from mcap.records import Channel, Message
+def _read_linear(path: Path) -> tuple[list[dict], dict[str, str]]:
+    """The samples and the metadata (written first: a cut file keeps it) of every complete chunk."""
+    from mcap.records import Channel, Message, Metadata
 
     ids: set[int] = set()
     out: list[dict] = []
+    meta: dict[str, str] = {}
     with path.open("rb") as fh:
         try:
             for rec in StreamReader(fh, skip_magic=False).records:
@@ -61,6 +66,8 @@ def _read_linear(path: Path) -> list[dict]:
                     ids.add(rec.id)
                 elif isinstance(rec, Message) and rec.channel_id in ids:
                     out.append(json.loads(rec.data))
+                elif isinstance(rec, Metadata):
+                    meta.update({f"{rec.name}.{k}": v for k, v in rec.metadata.items()})
         except (McapError, ValueError, EOFError, OSError, AssertionError):
             pass
-    return out
+    return out, meta

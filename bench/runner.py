@@ -814,10 +814,13 @@ def csv_row(r: PointResult, rotors: int) -> list[Any]:
 
 
 def journal_header(rig: Rig, plan: Plan) -> dict[str, Any]:
+    from bench.plans.stand import expected_samples
+
     return {
         "rig": rig.name,
         "plan": plan.name,
         "fingerprint": plan.fingerprint(),
         "steps": len(plan.steps()),
         "timing": asdict(rig.timing),
+        "expected_samples": expected_samples(plan),  # per experiment: a fit checks it has all
     }

@@ -71,13 +71,14 @@ brackets of Fig. 4.6-4.7, stop at about 35 deg; a run that reaches it has topple
 and is ``failed`` (the physics does not model the stop, so nothing after it is meaningful)."""
 
 
-TRACKING_BOUND_M = {"hover": 0.25, "forward": 2.5, "transition": 6.0}
+TRACKING_BOUND_M = {"hover": 1.0, "forward": 2.5, "transition": 6.0}
 """Largest per-axis position RMS (truth minus command) of a run that did what it was for, on the
-free stand, per built-in profile. Decision (docs/thesis-decisions.md "Honest outcomes"): about 10x
-the default controller's figure with the default model error for hover (0.014 m) and 1.5x for
-the forward step (1.71 m, the 6 m step's transient) and the transition (4.41 m, baseline's z);
-any other trajectory: :data:`TRACKING_BOUND_FRACTION` of its largest distance from the start,
-at least :data:`TRACKING_BOUND_MIN_M`."""
+free stand, per built-in profile. Decision (docs/thesis-decisions.md "Honest outcomes"): hover
+1 m, its own height (the default controller: 0.014 m; the uncertainty scenarios' baseline drifts
+up to 0.5 m sideways with a rotor at 75 % and still hovers); the forward step 1.5x the 1.71 m of the
+6 m step's transient; the transition 1.5x the 4.41 m of the baseline's z. Any other trajectory:
+:data:`TRACKING_BOUND_FRACTION` of its largest distance from the start, at least
+:data:`TRACKING_BOUND_MIN_M`."""
 TRACKING_BOUND_FRACTION = 0.4
 TRACKING_BOUND_MIN_M = 0.5
 ATTITUDE_BOUND_DEG = 10.0

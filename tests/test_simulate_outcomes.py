@@ -60,10 +60,10 @@ def test_hover_completes_within_its_bound_and_outside_it_fails() -> None:
     r = run_simulation(get_profile("hover", hold_s=1.0), "mrac")
     assert r.status is SimStatus.COMPLETED, r.reason
     assert max(r.rms_m().values()) < TRACKING_BOUND_M["hover"]
-    off = r.pos_ned_m + np.array([0.3, 0.0, 0.0])  # the same flight 30 cm north of the command
+    off = r.pos_ned_m + np.array([1.2, 0.0, 0.0])  # the same flight 1.2 m north of the command
     reason = outcome(replace(r, pos_ned_m=off))
-    assert reason is not None and reason.startswith("tracked outside the bound: x RMS 0.29")
-    assert reason.endswith("exceeds 0.25 m")
+    assert reason is not None and reason.startswith("tracked outside the bound: x RMS 1.19")
+    assert reason.endswith("exceeds 1 m")
 
 
 def test_the_bound_of_a_trajectory_file_follows_its_extent(data_dir) -> None:

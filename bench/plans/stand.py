@@ -193,3 +193,14 @@ def _label(p: StandPoint) -> str:
         return f"thrust U1={p.u1:.2f} {p.direction} ({where})"
     name = {"mx": "U2", "my": "U3", "mz": "U4"}[p.experiment]
     return f"{p.experiment} U1={p.u1:.2f} {name}={p.swept:+.2f} {p.direction} ({where})"
+
+
+def expected_samples(plan: Plan) -> dict[str, int]:
+    """How many samples each experiment of ``plan`` takes (``{"thrust": 40, "mx": 126, ...}``):
+    the journal and the run log record it, so a fit can tell a whole run from a part of one."""
+    counts: dict[str, int] = {}
+    for step in plan:
+        experiment = getattr(getattr(step, "point", None), "experiment", None)
+        if isinstance(step, Sample) and experiment is not None:
+            counts[experiment] = counts.get(experiment, 0) + 1
+    return counts

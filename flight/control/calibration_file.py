@@ -8,7 +8,9 @@ Format (schema version 1, ``calib_data/README.md``): ``maps`` U1..U4 (the invers
 controllers load) each with ``input``, ``output``, ``degree``, ``coefficients`` (ascending powers
 of the input), ``valid_range``, ``monotonic_range``, ``residual_rms``, ``r2``, ``n_points`` and,
 when fitted, ``covariance`` and ``dof`` (the confidence band) and ``hysteresis``; optional
-``forward_maps`` with the same fields for quantity(U). The bench writes through
+``forward_maps`` with the same fields for quantity(U); optional ``partial`` (a fit from part of its
+run, written only when asked for: ``reason`` and, per map, ``samples`` of ``expected``; files
+without it are whole runs, as every file before the field was). The bench writes through
 :func:`write_calibration` (atomically), every flight front end reads through
 :func:`read_calibration_file`, which also gives the exact bytes and their SHA-256 for the log.
 
@@ -144,7 +146,18 @@ def parse_maps(data: Any, path: str) -> dict[str, PolyMap]:
     unknown = sorted(set(maps_raw) - set(MAP_NAMES))
     if unknown:
         raise _err(path, "maps", f"unknown {', '.join(unknown)}; expected {', '.join(MAP_NAMES)}")
+    partial_reason(data, path)
     return {n: map_from_json(n, maps_raw[n], path, MAP_INPUTS[n]) for n in maps_raw}
+
+
+def partial_reason(data: Mapping[str, Any], path: str) -> str:
+    """The optional ``partial`` record's reason ("" for a whole run; files before it have none)."""
+    raw = data.get("partial")
+    if raw is None:
+        return ""
+    if not (isinstance(raw, Mapping) and isinstance(raw.get("reason"), str) and raw["reason"]):
+        raise _err(path, "partial", f"expected an object with a non-empty 'reason', got {raw!r}")
+    return str(raw["reason"])
 
 
 def parse_calibration(data: Any, path: str = "<memory>") -> Calibration:
@@ -180,6 +193,7 @@ class CalibrationFile:
             "rig": self.calibration.rig,
             "created_utc": self.calibration.created_utc,
             "schema_version": SCHEMA_VERSION,
+            "partial": partial_reason(self.document, str(self.path)),
             "content": self.data.decode("utf-8"),
         }
 
@@ -235,8 +249,10 @@ def calibration_document(
     source_log: Path | None,
     software_version: str,
     hysteresis: Mapping[str, float] | None = None,
+    partial: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The JSON document of fitted maps (see the module docstring)."""
+    """The JSON document of fitted maps (see the module docstring); ``partial``: the maps come
+    from part of their run (its ``reason`` and, per map, ``samples`` of ``expected``)."""
     hyst = hysteresis or {}
     src: dict[str, Any] = {"path": None, "sha256": None}
     if source_log is not None and Path(source_log).is_file():
@@ -250,6 +266,7 @@ def calibration_document(
         "software_version": software_version,
         "maps": {k: map_to_json(m, hyst.get(k, math.nan)) for k, m in inverse.items()},
         "forward_maps": {k: map_to_json(m) for k, m in forward.items()},
+        **({"partial": dict(partial)} if partial else {}),
     }
 
 
@@ -298,11 +315,15 @@ class CalibrationEntry:
     max_residual_rms: float
     n_points: int
     error: str = ""
+    partial: str = ""
+    """Why the maps come from part of their run ("" for a whole run)."""
 
     @property
     def quality(self) -> str:
         if self.error:
             return "unusable"
+        if self.partial:
+            return f"PARTIAL ({self.partial})"
         if self.n_points == 0:
             return "printed maps (no fit statistics)"
         return f"R^2 >= {self.min_r2:.4f}, RMS <= {self.max_residual_rms:.4f}, {self.n_points} pts"
@@ -311,9 +332,10 @@ class CalibrationEntry:
 def describe_calibration(path: Path) -> CalibrationEntry:
     """The catalogue entry of one file (never raises for a bad file: ``error`` says why)."""
     try:
-        cal = read_calibration_file(path).calibration
+        cal_file = read_calibration_file(path)
     except CalibrationError as err:
         return CalibrationEntry(path, "", "", math.nan, math.nan, 0, str(err))
+    cal = cal_file.calibration
     maps = list(cal.maps.values())
     return CalibrationEntry(
         path,
@@ -322,6 +344,7 @@ def describe_calibration(path: Path) -> CalibrationEntry:
         min(m.r2 for m in maps),
         max(m.residual_rms for m in maps),
         sum(m.n_points for m in maps),
+        partial=partial_reason(cal_file.document, str(path)),
     )
 
 

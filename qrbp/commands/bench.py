@@ -75,6 +75,9 @@ def register(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--calib-root", type=Path, default=Path("calib_data"),
                    help="where calibration files go")  # fmt: skip
     options.vehicle_file(p)
+    p.add_argument("--allow-partial", action="store_true",
+                   help="write the maps of a log holding only part of its run (marked partial "
+                   "in the calibration file); without it such a fit fails, exit 1")  # fmt: skip
     options.output(p, out_help="folder for plots (default: the log's)", metavar="DIR")
     p.set_defaults(func=_cmd_fit)
     for name, helptext in (
@@ -350,11 +353,14 @@ def _print_summary(s: dict[str, Any]) -> None:
 
 
 def _cmd_fit(args: argparse.Namespace) -> int:
-    from bench.characterize import refit
+    from bench.characterize import PartialFit, refit
 
-    summary = refit(
-        args.log, rig=args.rig, out=args.out, calib_root=args.calib_root, vehicle=args.vehicle
-    )
+    try:
+        summary = refit(args.log, rig=args.rig, out=args.out, calib_root=args.calib_root,
+                        vehicle=args.vehicle, allow_partial=args.allow_partial)  # fmt: skip
+    except PartialFit as err:  # an honest outcome, not a usage error: exit 1
+        print(json.dumps({"status": "failed", "reason": str(err)}) if args.json else str(err))
+        return 1
     if args.json:
         print(json.dumps(summary))
     else:

@@ -108,8 +108,10 @@ class ControlPanel:
     def _on_controller(self, _: object) -> None:
         sets = list(self.options.get(self.controller.value, ()))
         if sets:
+            keep = self.gain_set.value in sets  # the same gain set under the other controller
+            current = self.gain_set.value
             self.gain_set.options = sets
-            self.gain_set.value = sets[0]  # type: ignore[misc]  # viser: settable
+            self.gain_set.value = current if keep else sets[0]  # type: ignore[misc]  # viser: settable
 
     def _choose(self) -> None:
         choice = ControllerChoice(

@@ -15,17 +15,18 @@ import contextlib
 import math
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import flight.control
-from flight.control.resolver import uses_calibration
+from flight.control.resolver import DEFAULT_GAIN_SET, uses_calibration
 from flight.errors import LinkError, QrbpError, SafetyError
 from flight.link.vehicle import FlightMode
 from flight.model.params import load_vehicle
+from flight.runner.selection import UNNAMED_GAIN_SETS
 from flight.runner.session import FlightRequest, prepare_flight
 from groundstation.services.calibrations import CalibrationCatalog
 from groundstation.services.connection import VehicleConnection
@@ -72,12 +73,13 @@ def controller_options() -> dict[str, tuple[str, ...]]:
     """Controller names and their gain sets.
 
     ``mrac`` is the thesis's adaptive controller with the gain sets in ``flight/control/gains``;
-    ``baseline`` is the same without adaptation, flown with the default gain set.
+    ``baseline`` is the same without adaptation, with the same gain sets (each by the name the
+    flight log records: "default" is offered as what it flies, :data:`DEFAULT_GAIN_SET`).
     """
     assert flight.control.__file__ is not None  # a package imported from its folder
     gains_dir = Path(flight.control.__file__).parent / "gains"
     sets = tuple(sorted(p.stem for p in gains_dir.glob("*.toml")))
-    return {"mrac": sets, "baseline": ("default",)}
+    return {"mrac": sets, "baseline": sets}
 
 
 class ControllerHost:
@@ -115,6 +117,10 @@ class ControllerHost:
 
     # ---------------------------------------------------------------- selection
     def choose(self, choice: ControllerChoice) -> None:
+        """The next flight's controller; "default" (or no gain set) is stored as the name the
+        flight flies and logs, so the page, the status and the log say the same."""
+        if choice.gain_set in UNNAMED_GAIN_SETS:
+            choice = replace(choice, gain_set=DEFAULT_GAIN_SET)
         with self._lock:
             if self._runner is not None and not self._runner.state.final:
                 raise ActionRefused(

@@ -43,6 +43,12 @@ from flight.model.frames import (
     tilt_from_hover_rad,
 )
 from flight.model.params import VehicleParams
+from flight.outcome import (  # noqa: F401  (re-exported: the bounds of simulate's outcomes)
+    ATTITUDE_BOUND_DEG,
+    TRACKING_BOUND_M,
+    judge,
+    tracking_bound_m,
+)
 from flight.sim import make_simulator
 from flight.sim._kernel import NX, X_N, X_POS, X_Q, X_VEL, X_W
 from flight.sim.model_error import NOMINAL_VEHICLE, ModelError
@@ -69,26 +75,6 @@ STAND_STOP_RAD = {
 Decision (not in the thesis, which gives no range of motion): a tie-rod end, and the gimbal
 brackets of Fig. 4.6-4.7, stop at about 35 deg; a run that reaches it has toppled onto the stop
 and is ``failed`` (the physics does not model the stop, so nothing after it is meaningful)."""
-
-
-TRACKING_BOUND_M = {"hover": 1.0, "forward": 2.5, "transition": 6.0}
-"""Largest per-axis position RMS (truth minus command) of a run that did what it was for, on the
-free stand, per built-in profile. Decision (docs/thesis-decisions.md "Honest outcomes"): hover
-1 m, its own height (the default controller: 0.014 m; the uncertainty scenarios' baseline drifts
-up to 0.5 m sideways with a rotor at 75 % and still hovers); the forward step 1.5x the 1.71 m of the
-6 m step's transient; the transition 1.5x the 4.41 m of the baseline's z. Any other trajectory:
-:data:`TRACKING_BOUND_FRACTION` of its largest distance from the start, at least
-:data:`TRACKING_BOUND_MIN_M`."""
-TRACKING_BOUND_FRACTION = 0.4
-TRACKING_BOUND_MIN_M = 0.5
-ATTITUDE_BOUND_DEG = 10.0
-"""Largest per-axis attitude RMS of a run whose trajectory commands the attitude (the stand
-profiles; measured 2.5-3.3 deg for pendulum-sine on the pendulum, 41.6 deg on the free stand,
-where the vehicle sits on the ground and cannot roll 60 deg)."""
-CLIMB_ASKED_M = 0.2
-CLIMB_REACHED_FRACTION = 0.5
-"""On the free stand, a trajectory that climbs more than CLIMB_ASKED_M must reach at least this
-fraction of its highest commanded altitude, or the run never left the ground."""
 
 
 class SimStatus(enum.Enum):
@@ -400,42 +386,19 @@ def _fly(
     return result
 
 
-def tracking_bound_m(profile: str, pos_sp_ned_m: Array) -> float:
-    """The position RMS bound of :data:`TRACKING_BOUND_M` for ``profile``'s commanded positions."""
-    if profile in TRACKING_BOUND_M:
-        return TRACKING_BOUND_M[profile]
-    extent = float(np.max(np.linalg.norm(pos_sp_ned_m, axis=1), initial=0.0))
-    return max(TRACKING_BOUND_MIN_M, TRACKING_BOUND_FRACTION * extent)
-
-
 def outcome(r: SimResult) -> str | None:
-    """Why a run that flew to its end did not do what it was for, or None (it did)."""
+    """Why a run that flew to its end did not do what it was for, or None (it did):
+    :func:`flight.outcome.judge` on the truth, the commands and the attitude RMS."""
     if not len(r.t_s):
         return "no controller tick ran"
-    commanded_att = np.all(np.isfinite(r.attitude_cmd_rad), axis=1)
-    if np.any(commanded_att):
-        rms = r.rms_deg()
-        axis = max(rms, key=lambda k: rms[k])
-        if rms[axis] > ATTITUDE_BOUND_DEG:
-            return (
-                f"did not follow the commanded attitude: {axis} RMS {rms[axis]:.1f} deg exceeds "
-                f"the bound {ATTITUDE_BOUND_DEG:g} deg on the {r.stand} stand"
-            )
-    if r.stand != "free":
-        return None  # a stand holds the position: only the attitude is flown
-    asked = float(np.max(-r.pos_sp_ned_m[:, 2]))
-    reached = float(np.max(-r.pos_ned_m[:, 2]))
-    if asked > CLIMB_ASKED_M and reached < CLIMB_REACHED_FRACTION * asked:
-        return (
-            f"never left the ground: reached {reached:.2f} m of the commanded {asked:.2f} m "
-            f"(at least {CLIMB_REACHED_FRACTION * asked:.2f} m expected)"
-        )
-    rms_m = r.rms_m()
-    axis = max(rms_m, key=lambda k: rms_m[k])
-    bound = tracking_bound_m(r.profile, r.pos_sp_ned_m)
-    if rms_m[axis] > bound:
-        return f"tracked outside the bound: {axis} RMS {rms_m[axis]:.3f} m exceeds {bound:.3g} m"
-    return None
+    commands_attitude = bool(np.any(np.all(np.isfinite(r.attitude_cmd_rad), axis=1)))
+    return judge(
+        r.profile,
+        r.stand,
+        r.pos_ned_m,
+        r.pos_sp_ned_m,
+        r.rms_deg() if commands_attitude else None,
+    )
 
 
 def _diagnostic_arrays(rows: list[dict[str, Any]]) -> dict[str, Array]:

@@ -75,3 +75,28 @@ def test_the_bound_of_a_trajectory_file_follows_its_extent(data_dir) -> None:
     extent = float(np.max(np.linalg.norm(pos, axis=1)))
     assert tracking_bound_m("bean_trajectory.json", pos) == pytest.approx(0.4 * extent)
     assert tracking_bound_m("hover", pos) == TRACKING_BOUND_M["hover"]
+
+
+def test_qrbp_fly_judges_a_landed_flight_by_the_same_rule() -> None:
+    """The runner's ticks of a flight that landed without climbing: ``failed``, as simulate."""
+    from types import SimpleNamespace
+
+    from flight.runner.summary import flight_outcome
+
+    origin = np.array([1.0, 2.0, -0.1])  # where OFFBOARD began; setpoints are offset by it
+    traj = get_profile("hover", hold_s=1.0)
+    ticks = [
+        SimpleNamespace(
+            state="RUNNING",
+            est=SimpleNamespace(pos_ned_m=origin.copy()),  # stayed on the ground
+            setpoint=SimpleNamespace(pos_ned_m=traj.sample(t).pos_ned_m + origin),
+        )
+        for t in np.arange(0.0, traj.duration_s, 0.1)
+    ]
+    reason = flight_outcome(ticks, origin, "hover")
+    assert reason is not None and reason.startswith("never left the ground: reached 0.00 m")
+    # only the newest ticks kept: the climb is not judged, the tracking still is (z RMS < 1 m)
+    assert flight_outcome(ticks, origin, "hover", all_ticks=False) is None
+    for tick in ticks:  # flown as commanded
+        tick.est.pos_ned_m = tick.setpoint.pos_ned_m
+    assert flight_outcome(ticks, origin, "hover") is None

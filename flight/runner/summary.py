@@ -73,3 +73,23 @@ def summarize(
             "p99": float(np.percentile(compute_us, 99)) if compute_us.size else nan,
         },
     }
+
+
+def flight_outcome(
+    ticks: Sequence[TickRecord],
+    origin_ned_m: Sequence[float] | np.ndarray,
+    profile: str,
+    all_ticks: bool = True,
+) -> str | None:
+    """Why a flight that landed did not do what it was for (:func:`flight.outcome.judge`, the
+    rule of ``qrbp simulate``, on the vehicle's estimate), or None. ``all_ticks`` False: the
+    ticks are only the newest part of the flight (the climb is then not judged)."""
+    from flight.outcome import judge
+
+    flown = [t for t in ticks if t.state in FLOWN_STATES and t.est is not None]
+    if not flown:
+        return "the controller never flew (no tick in RUNNING, HOLDING or LANDING)"
+    origin = np.asarray(origin_ned_m, dtype=float)
+    pos = np.array([t.est.pos_ned_m for t in flown if t.est is not None], dtype=float) - origin
+    ref = np.array([t.setpoint.pos_ned_m for t in flown], dtype=float) - origin
+    return judge(profile, "free", pos, ref, None, climb_known=all_ticks)

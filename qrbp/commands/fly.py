@@ -140,24 +140,36 @@ def run(args: argparse.Namespace) -> int:
                     args.out.unlink(missing_ok=True)  # nothing was flown: leave no empty log
     finally:
         vehicle.close()
-    summary = result_summary(result)
+    summary = result_summary(result, str(traj_source.get("profile") or traj_source.get("file")))
     if args.json:
         print(json.dumps(json_safe(summary), allow_nan=False))
     else:
         _print_human(summary, args.out)
     if result.termination is Termination.INTERRUPTED:
         return 130
-    return 0 if result.success else 1
+    return 0 if summary["status"] == "completed" else 1
 
 
 def _is_ctrl_c(err: BaseException) -> bool:
     return isinstance(err, KeyboardInterrupt)
 
 
-def result_summary(result: RunResult) -> dict[str, Any]:
-    """The ``qrbp simulate`` keys plus the runner's own (termination, lateness, safety)."""
+def result_summary(result: RunResult, profile: str = "") -> dict[str, Any]:
+    """The ``qrbp simulate`` keys plus the runner's own (termination, lateness, safety); a landed
+    flight that did not do what it was for (:func:`flight.runner.summary.flight_outcome`) is
+    ``failed`` with ``outcome`` saying why."""
+    from flight.runner.summary import flight_outcome
+
     status = "completed" if result.success else result.termination.name.lower()
+    failed = None
+    if result.success:
+        failed = flight_outcome(
+            result.ticks, result.origin_ned_m, profile, not result.ticks_dropped
+        )
+        status = "failed" if failed else status
     summary = summarize(result.ticks, status, result.wall_s, result.origin_ned_m)
+    if failed:
+        summary["outcome"] = failed
     summary.update(
         termination=result.termination.name,
         reason=result.reason,
@@ -193,6 +205,8 @@ def _print_human(summary: dict[str, Any], out: Path | None) -> None:
     rms = summary["rms_m"]
     tick = summary["tick_lateness_us"]
     print(f"{summary['termination']}: {summary['reason']}")
+    if summary.get("outcome"):
+        print(f"failed: {summary['outcome']}")
     print(
         f"flew {summary['sim_s']:.2f} s in {summary['wall_s']:.2f} s wall; rms error "
         f"x {rms['x']:.3f} y {rms['y']:.3f} z {rms['z']:.3f} m; "

@@ -35,12 +35,12 @@ from numpy.typing import NDArray
 
 from flight.control.coverage import THRUST_MARGIN, Coverage, check_coverage, wrench_needs
 from flight.errors import CalibrationError, ConfigError
+from flight.model.params import GRAVITY_M_S2
 from flight.trajectory.flight_area import FlightArea
 from flight.types import Trajectory
 
 FloatArray = NDArray[np.float64]
 
-GRAVITY_M_S2 = 9.80665
 SAMPLE_DT_S = 0.02
 """Setpoints are sampled every 20 ms (a 50 Hz grid; finer inside suspected steps)."""
 MAX_SAMPLES = 20_000

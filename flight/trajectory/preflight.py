@@ -114,7 +114,7 @@ def check_trajectory(
     if found:
         raise PreflightError(f"{name}: {min(found).text}")
     horiz = float(np.max(np.hypot(pos[:, 0], pos[:, 1])))
-    up = float(np.max(-pos[:, 2]))
+    up = float(np.max(-pos[:, 2])) + 0.0  # no "-0.00"
     speed = float(np.max(np.linalg.norm(np.where(excluded[:, None], 0.0, vel), axis=1)))
     return f"{duration:.1f} s, up to {up:.2f} m high, {horiz:.2f} m away, max {speed:.2f} m/s"
 

@@ -41,10 +41,18 @@ from flight.model.frames import (
     tilt_from_hover_rad,
 )
 from flight.model.params import VehicleParams
+from flight.outcome import (  # noqa: F401  (re-exported: the bounds of simulate's outcomes)
+    ATTITUDE_BOUND_DEG,
+    TRACKING_BOUND_M,
+    judge,
+    tracking_bound_m,
+)
 from flight.sim import make_simulator
 from flight.sim._kernel import NX, X_N, X_POS, X_Q, X_VEL, X_W
 from flight.sim.model_error import NOMINAL_VEHICLE, ModelError
 from flight.sim.simulator import EstimatorConfig, Simulator
+from flight.trajectory.flight_area import FlightArea
+from flight.trajectory.preflight import VehicleLimits, check_trajectory
 from flight.types import ActuatorInputs, FlightController, Trajectory
 
 Array = NDArray[np.float64]
@@ -74,7 +82,8 @@ class SimStatus(enum.Enum):
     DIVERGED = "diverged"
     CRASHED = "crashed"
     FAILED = "failed"
-    """on a stand: toppled onto the stand's hard stop."""
+    """did not do what the run was for: toppled onto a stand's hard stop, never left the ground
+    when asked to climb, or tracked outside the bound (:func:`outcome`)."""
     CONTROLLER_ERROR = "controller_error"
 
 
@@ -271,6 +280,9 @@ def run_simulation(
     name, traj = _trajectory(profile)
     # the controller knows the nominal vehicle, not the scaled one
     nominal = _nominal(params)
+    # the one pre-flight check; a simulated vehicle has no field around it (ground and duration
+    # hold, and what the vehicle can follow)
+    check_trajectory(traj, name, FlightArea.simulation(), VehicleLimits.of(nominal))
     if isinstance(controller, str) or controller is None:
         options = dict(controller_options or {})
         if (controller or DEFAULT_CONTROLLER) != SIM_CONTROLLER:
@@ -328,7 +340,7 @@ def _fly(
     modes: list[str] = []
     diags: list[dict[str, Any]] = []
     varying = sim.model_error.is_time_varying
-    status, reason = SimStatus.COMPLETED, "flew the whole trajectory"
+    status, reason = SimStatus.COMPLETED, "flew the whole trajectory within its tracking bound"
     airborne = False
     wall0 = time.perf_counter()
     ctrl.reset(sim.estimate())
@@ -382,7 +394,7 @@ def _fly(
     xs = np.array(states).reshape(len(states), NX)
     tab = np.array(rows, dtype=float).reshape(len(rows), 12)
     n_rot = xs[:, X_N : X_N + 4]
-    return SimResult(
+    result = SimResult(
         status=status,
         reason=reason,
         profile=profile_name,
@@ -406,6 +418,26 @@ def _fly(
         params=sim.params,
         model_error=sim.model_error,
         diagnostics=_diagnostic_arrays(diags),
+    )
+    if status is SimStatus.COMPLETED:
+        failed = outcome(result)
+        if failed is not None:
+            result = replace(result, status=SimStatus.FAILED, reason=failed)
+    return result
+
+
+def outcome(r: SimResult) -> str | None:
+    """Why a run that flew to its end did not do what it was for, or None (it did):
+    :func:`flight.outcome.judge` on the truth, the commands and the attitude RMS."""
+    if not len(r.t_s):
+        return "no controller tick ran"
+    commands_attitude = bool(np.any(np.all(np.isfinite(r.attitude_cmd_rad), axis=1)))
+    return judge(
+        r.profile,
+        r.stand,
+        r.pos_ned_m,
+        r.pos_sp_ned_m,
+        r.rms_deg() if commands_attitude else None,
     )
 
 

@@ -378,4 +378,6 @@ def test_the_ground_station_logs_into_the_same_folder_and_checks_it_at_start(
     code, _, err = run(
         ["gcs", "--port", "0", "--record-dir", "afile/x", "--exit-after", "1"], capsys
     )
-    assert code == 2 and err == "qrbp: error: --record-dir afile/x: afile is not a folder\n"
+    assert code == 2 and re.fullmatch(
+        r"qrbp gcs: error: --record-dir afile/x: \S*afile is not a folder\n", err
+    ), err

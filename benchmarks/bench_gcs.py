@@ -18,12 +18,24 @@ harmless button ("Preview in 3D") are timed to their server callback; after land
 STOP presses are timed to the moment the COMMAND_LONG leaves through the ground station's link
 (with the live 3D view on, then off).
 
+Phase 3, consecutive flights (``--hover-flights N``): N short hover flights armed and started
+from the page (Control tab, "Arm…", "Confirm: ARM", "Start") with a second browser open and
+watching; counts the watchdog's aborts (each with its reason) and the runner's tick lateness over
+every tick of every flight.
+
+Phase 4, charts (``--page-loads N``): N page loads while the (disarmed) simulated vehicle streams;
+each chart is read from the page (uPlot's x scale against its data, and the dark pixels of its
+canvas, as in tests/groundstation/test_browser_charts.py); a chart blank in three reads 0.3 s
+apart counts as blank.
+
 Clicks are mouse presses at the button's centre (see :func:`press`); the figure Playwright's
 ``locator.click()`` gives is printed next to it, labelled, because it adds the harness's own
 waits for two stable animation frames.
 
-Run: ``python benchmarks/bench_gcs.py [--flood-hz 2000] [--clicks 10] [--json]``.
-Targets: <= 0.5 MiB/s to one browser; click -> link < 100 ms.
+Run: ``python benchmarks/bench_gcs.py [--flood-hz 2000] [--clicks 10] [--hover-flights 20]
+[--page-loads 100] [--json]``.
+Targets: <= 0.5 MiB/s to one browser; click -> link < 100 ms; over 20 flights no watchdog abort
+and tick lateness p99 <= 5 ms; no chart blank over 100 page loads.
 """
 
 from __future__ import annotations
@@ -467,6 +479,97 @@ def phase_flight(browser: Any, clicks: int, realtime_priority: int | None) -> di
         station.close()
 
 
+def phase_hover_flights(browser: Any, n: int, hold_s: float) -> dict[str, Any]:
+    station = Station(
+        StationConfig(
+            record=False, record_dir=Path(mkdtemp()), controller="baseline", gain_set="default"
+        )
+    )
+    station.open_vehicle()
+    server = GcsServer(station, port=0)
+    host = station.host
+    try:
+        page, _ = open_page(browser, server.url)
+        watcher, _ = open_page(browser, server.url)  # the second browser, watching
+        page.get_by_role("button", name="Take control").click()
+        page.get_by_text("You hold control.").wait_for()
+        entry = station.store.add_profile("hover", hold_s=hold_s)
+        station.store.select(entry.entry_id)
+        page.get_by_role("tab", name="Control").click()
+        late: list[float] = []
+        ends: list[dict[str, str]] = []
+        for _ in range(n):
+            deadline = time.monotonic() + 30
+            while not host.arm_check().ok and time.monotonic() < deadline:
+                time.sleep(0.1)
+            page.get_by_role("button", name="Arm…").click()
+            page.get_by_role("button", name="Confirm: ARM").click()
+            deadline = time.monotonic() + 30
+            while host.status().state != "ARMED" and time.monotonic() < deadline:
+                time.sleep(0.05)
+            page.get_by_role("button", name="Start").click()
+            deadline = time.monotonic() + 120
+            while (
+                host.status().state not in ("DISARMED", "ABORTED") and time.monotonic() < deadline
+            ):
+                time.sleep(0.1)
+            s = host.status()
+            ends.append({"state": s.state, "reason": s.reason})
+            late += [t.lateness_s * 1e3 for t in host.runner.history()]
+        watcher.close()
+        page.close()
+        arr = np.array(late)
+        aborts = [e for e in ends if e["state"] != "DISARMED"]
+        return {
+            "flights": n,
+            "hold_s": hold_s,
+            "watchdog_aborts": len(aborts),
+            "abort_reasons": [e["reason"] for e in aborts],
+            "ticks": int(arr.size),
+            "tick_lateness_ms_p50": round(float(np.percentile(arr, 50)), 2) if arr.size else None,
+            "tick_lateness_ms_p99": round(float(np.percentile(arr, 99)), 2) if arr.size else None,
+            "tick_lateness_ms_max": round(float(arr.max()), 1) if arr.size else None,
+        }
+    finally:
+        server.close()
+        station.close()
+
+
+def phase_page_loads(browser: Any, n: int) -> dict[str, Any]:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "groundstation"))
+    from test_browser_charts import READ_CHARTS, blank_charts
+
+    station = Station(StationConfig(record=False, record_dir=Path(mkdtemp())))
+    station.open_vehicle()
+    server = GcsServer(station, port=0)
+    blank_loads, transient = 0, 0
+    try:
+        for _ in range(n):
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.set_default_timeout(90_000)
+            page.goto(server.url)
+            page.wait_for_function(
+                "() => Object.keys((window.__viserTestpoints || {}).uplots || {}).length >= 3",
+                timeout=90_000,
+            )
+            time.sleep(1.5)
+            reads = []
+            for _ in range(3):
+                reads.append(blank_charts(page.evaluate(READ_CHARTS)))
+                time.sleep(0.3)
+            blank_loads += all(reads)
+            transient += any(reads) and not all(reads)
+            page.close()
+        return {
+            "page_loads": n,
+            "loads_with_a_blank_chart": blank_loads,
+            "loads_blank_in_one_read_only": transient,
+        }
+    finally:
+        server.close()
+        station.close()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
@@ -480,6 +583,18 @@ def main() -> int:
         metavar="N",
         help="fly phase 2 as 'qrbp gcs --realtime-priority N' (SCHED_FIFO; needs root)",
     )
+    parser.add_argument(
+        "--hover-flights", type=int, default=0, metavar="N", help="phase 3: N flights from the page"
+    )
+    parser.add_argument(
+        "--hold-s", type=float, default=3.0, help="hover time of each phase-3 flight"
+    )
+    parser.add_argument(
+        "--page-loads", type=int, default=0, metavar="N", help="phase 4: N page loads, charts read"
+    )
+    parser.add_argument(
+        "--only-new", action="store_true", help="run phases 3 and 4 only (skip flood and flight)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     from playwright.sync_api import sync_playwright
@@ -488,10 +603,16 @@ def main() -> int:
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
         try:
-            result = {
-                "flood": phase_flood(browser, args.flood_hz, args.clicks),
-                "flight": phase_flight(browser, args.clicks, args.realtime_priority),
-            }
+            result: dict[str, Any] = {}
+            if not args.only_new:
+                result["flood"] = phase_flood(browser, args.flood_hz, args.clicks)
+                result["flight"] = phase_flight(browser, args.clicks, args.realtime_priority)
+            if args.hover_flights:
+                result["hover_flights"] = phase_hover_flights(
+                    browser, args.hover_flights, args.hold_s
+                )
+            if args.page_loads:
+                result["charts"] = phase_page_loads(browser, args.page_loads)
         finally:
             browser.close()
     result["targets"] = {

@@ -22,7 +22,7 @@ import viser
 from viser import _messages
 
 from groundstation.panels.common import ClientContext
-from groundstation.panels.control import ControlPanel, EmergencyStop, OwnershipPanel
+from groundstation.panels.control import ControlPanel, EmergencyStop, OwnershipPanel, StatusStrip
 from groundstation.panels.health import HealthPanel
 from groundstation.panels.plots import PlotsPanel
 from groundstation.panels.scene import Airframe, ScenePanel, load_airframe
@@ -49,6 +49,7 @@ class ClientUi:
         ctx.client.camera.position = (-2.5, -2.5, -2.0)  # NED: south-west of the start, 2 m up
         ctx.client.camera.look_at = (0.0, 0.0, -0.5)
         self.estop = EmergencyStop(ctx)
+        self.strip = StatusStrip(ctx)
         self.owner = OwnershipPanel(ctx)
         self.scene = ScenePanel(ctx, airframe)
         tabs = gui.add_tab_group()
@@ -75,6 +76,7 @@ class ClientUi:
         if now_s >= self._next["text"]:
             self._next["text"] = now_s + 1.0 / TEXT_HZ
             self.health.update()
+            self.strip.update()
             self.owner.update()
             self.control.update()
             self.trajectories.refresh()

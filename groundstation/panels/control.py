@@ -3,6 +3,7 @@ arm/start/hold/land/stop."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -32,6 +33,57 @@ class EmergencyStop:
         self.button.on_click(
             ctx.on_click("emergency stop", ctx.station.host.emergency_stop, needs_control=False)
         )
+
+
+def status_strip_text(view: object, run_state: str, estop_at_s: float | None) -> str:
+    """One line: link, armed, mode, run state, battery, E-STOP (a pure function, for tests too)."""
+    from groundstation.services.connection import HealthView
+
+    assert isinstance(view, HealthView)
+    if not view.connected:
+        parts = ["**Link:** not connected", "**Armed:** --", "**Mode:** --"]
+        battery = "--"
+    else:
+        age = view.heartbeat_age_s
+        link = (
+            f"STALE {age:.0f} s"
+            if age > 2.0
+            else f"ok {fmt(round(view.link_quality * 20) * 5, '.0f', ' %')}"
+        )
+        parts = [
+            f"**Link:** {link}",
+            f"**Armed:** {'**ARMED**' if view.armed else 'no'}",
+            f"**Mode:** {view.mode}",
+        ]
+        battery = (
+            f"{fmt(view.battery_v, '.1f', ' V')} {fmt(view.battery_remaining * 100, '.0f', ' %')}"
+        )
+    estop = (
+        "ready"
+        if estop_at_s is None
+        else "**pressed** at " + time.strftime("%H:%M:%S", time.localtime(estop_at_s))
+    )
+    parts += [f"**Run:** {run_state}", f"**Battery:** {battery}", f"**E-STOP:** {estop}"]
+    return " · ".join(parts)
+
+
+class StatusStrip:
+    """Link, armed, mode, run state, battery and E-STOP above the tabs: the same on every tab."""
+
+    def __init__(self, ctx: ClientContext) -> None:
+        self.ctx = ctx
+        self.text = ctx.client.gui.add_markdown(self._text(), order=-95)
+
+    def _text(self) -> str:
+        station = self.ctx.station
+        return status_strip_text(
+            station.connection.health_view(), station.host.status().state, station.host.estop_at_s
+        )
+
+    def update(self) -> None:
+        text = self._text()
+        if self.text.content != text:
+            self.text.content = text
 
 
 class OwnershipPanel:
@@ -153,6 +205,7 @@ class ControlPanel:
         lines = [
             f"**Run:** {s.state}"
             + (f" at t = {fmt(s.t_s, '.1f', ' s')}" if s.state != "NO RUN" else ""),
+            f"**Next flight:** {self._next_trajectory()}  ",
             f"**Trajectory:** {s.trajectory or '(none flown yet)'}  ",
             f"**Controller:** {s.controller}  ",
             f"**Calibration:** {self.ctx.station.calibrations.selected_path.name}  ",
@@ -163,6 +216,10 @@ class ControlPanel:
         text = "  \n".join(lines)
         if self.status.content != text:
             self.status.content = text
+
+    def _next_trajectory(self) -> str:
+        sel = self.ctx.station.store.selected
+        return f"{sel.name} ({sel.summary})" if sel else "none (Trajectory tab)"
 
 
 class CalibrationPicker:

@@ -37,6 +37,30 @@ def profile_parameters(name: str) -> dict[str, float]:
     return out
 
 
+#: Unit suffixes of profile parameter names (longest first) and how they are shown.
+UNIT_SUFFIXES = (
+    ("_m_s2", "m/s²"),
+    ("_m_s", "m/s"),
+    ("_deg", "deg"),
+    ("_rad", "rad"),
+    ("_m", "m"),
+    ("_s", "s"),
+    ("_hz", "Hz"),
+)
+
+
+def parameter_label(name: str) -> str:
+    """A profile parameter as the page shows it: ``climb_rate_m_s`` -> "Climb rate (m/s)"."""
+    unit = ""
+    for suffix, shown in UNIT_SUFFIXES:
+        if name.endswith(suffix) and len(name) > len(suffix):
+            name, unit = name[: -len(suffix)], shown
+            break
+    words = name.replace("_", " ").strip()
+    text = words[:1].upper() + words[1:]
+    return f"{text} ({unit})" if unit else text
+
+
 def entry_label(e: TrajectoryEntry) -> str:
     return f"#{e.entry_id} {e.name}"
 
@@ -69,6 +93,10 @@ class TrajectoryPanel:
         self.selected = gui.add_markdown("**Selected for flight:** none")
         self._known: tuple[int, ...] = ()
         self._build_params()
+        self.refresh()
+        if store.selected is not None:  # the default trajectory: shown as the current entry
+            self.library.value = entry_label(store.selected)  # type: ignore[misc]  # viser: settable
+            self._show_summary()
 
         self.upload.on_upload(self._on_upload)
         self.profile.on_update(lambda _: self._build_params())
@@ -110,7 +138,9 @@ class TrajectoryPanel:
         self.param_inputs = {}
         with self.params_folder:
             for key, default in profile_parameters(self.profile.value).items():
-                self.param_inputs[key] = self.ctx.client.gui.add_number(key, default, step=0.1)
+                self.param_inputs[key] = self.ctx.client.gui.add_number(
+                    parameter_label(key), default, step=0.1, hint=key
+                )
 
     def _add_profile(self) -> None:
         params = {k: float(h.value) for k, h in self.param_inputs.items()}

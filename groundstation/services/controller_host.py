@@ -27,6 +27,7 @@ from flight.errors import LinkError, QrbpError, SafetyError
 from flight.link.vehicle import FlightMode
 from flight.model.params import load_vehicle
 from flight.runner.session import FlightRequest, load_checked_calibration, prepare_flight
+from flight.runner.states import RunnerState
 from groundstation.services.calibrations import CalibrationCatalog
 from groundstation.services.connection import VehicleConnection
 from groundstation.services.errors import ActionRefused
@@ -34,6 +35,13 @@ from groundstation.services.notifications import NotificationCenter
 from groundstation.services.recording import RecordingControl
 from groundstation.services.telemetry import N_CH, TelemetryHistory
 from groundstation.services.trajectories import TrajectoryStore
+
+DEFAULT_PROFILE = "hover"
+"""The trajectory selected when the ground station starts."""
+
+SELF_DISARM_S = 0.5
+"""How long the vehicle must report disarmed while the runner waits for Start before the run is
+ended (PX4 disarms a vehicle armed on the ground that does not take off, COM_DISARM_PRFLT)."""
 
 #: Diagnostic keys a controller may use for its attitude commands (roll, pitch, yaw), by priority.
 ATTITUDE_CMD_KEYS = (
@@ -111,7 +119,17 @@ class ControllerHost:
         self._priority_reported_for: Any = None
         self.last_command_monotonic_s = float("nan")
         """When the last control action reached the vehicle (for the click-to-link benchmark)."""
+        self.estop_at_s: float | None = None
+        """Wall-clock time of the last emergency stop since the last arm (None: none)."""
         connection.add_sample_listener(self._on_sample)
+        self._select_default_trajectory()
+
+    def _select_default_trajectory(self) -> None:
+        """The built-in hover profile with its defaults is selected until another is chosen,
+        so a flight needs no trajectory step."""
+        if self.store.selected is None:
+            with contextlib.suppress(QrbpError):
+                self.store.select(self.store.add_profile(DEFAULT_PROFILE).entry_id)
 
     # ---------------------------------------------------------------- selection
     def choose(self, choice: ControllerChoice) -> None:
@@ -226,6 +244,7 @@ class ControllerHost:
         with self._lock:
             self._runner = runner
             self._trajectory_name = entry.name
+        self.estop_at_s = None
         self.last_command_monotonic_s = time.monotonic()
         threading.Thread(target=self._await_end, args=(runner,), daemon=True).start()
         self.notices.warning("Armed", check.summary)
@@ -284,6 +303,7 @@ class ControllerHost:
             except (LinkError, OSError) as err:
                 done.append(f"force-disarm failed: {err}")
         self.last_command_monotonic_s = time.monotonic()
+        self.estop_at_s = time.time()
         text = "; ".join(done) or "nothing to stop (no vehicle connected)"
         self.notices.error("EMERGENCY STOP", text)
         return text
@@ -314,6 +334,31 @@ class ControllerHost:
     @property
     def runner(self) -> Any:
         return self._runner
+
+    def _watch_until_end(self, runner: Any) -> Any:
+        """Wait for the run to end; while it waits for Start, follow the vehicle: a vehicle that
+        disarmed itself ends the run (zero, disarm, final state), so the page leaves ARMED and
+        the next Arm is accepted."""
+        disarmed_since: float | None = None
+        while True:
+            result = runner.wait(0.1)
+            if result is not None or runner.state.final:
+                return result
+            if runner.state is not RunnerState.ARMED:
+                disarmed_since = None
+                continue
+            try:
+                armed = self.connection.health().armed
+            except (LinkError, OSError, QrbpError):
+                continue
+            now = time.monotonic()
+            if armed:
+                disarmed_since = None
+            elif disarmed_since is None:
+                disarmed_since = now
+            elif now - disarmed_since >= SELF_DISARM_S:
+                runner.stop("the vehicle disarmed itself before Start (armed without taking off)")
+                return runner.wait(5.0)
 
     def _on_tick(self, rec: Any) -> None:
         """Runner thread: remember the commanded half of the plot rows (keep it short)."""
@@ -357,7 +402,7 @@ class ControllerHost:
         self.history.append(t_s, measured, self.commanded_now())
 
     def _await_end(self, runner: Any) -> None:
-        result = runner.wait()
+        result = self._watch_until_end(runner)
         path = self.recording.close()
         with contextlib.suppress(QrbpError, OSError):  # best effort: ready for the next arm
             self._leave_offboard()

@@ -131,8 +131,8 @@ def test_upload_through_the_widget(page: Any, gcs: GcsServer, data_dir: Path) ->
         )
         page.get_by_text("4.0 s, up to 1.00 m high").first.wait_for(timeout=10_000)
         page.get_by_role("button", name="Use for flight").click()
-        wait_until(lambda: gcs.station.store.selected is not None, 10, "selection")
-        assert gcs.station.store.selected.entry_id == entry.entry_id
+        store = gcs.station.store
+        wait_until(lambda: store.selected is entry, 10, "selection")  # not the default
         page.get_by_text("Selected for flight: takeoff_1meter.json").wait_for(timeout=10_000)
     finally:
         release_if_held(page)

@@ -57,15 +57,17 @@ def gray(png: bytes) -> np.ndarray:
 
 def select_short_hover(page: Any, gcs: GcsServer) -> None:
     page.get_by_role("tab", name="Trajectory").click()
-    page.get_by_label("hold_s").fill("1")
-    page.get_by_label("hold_s").press("Enter")
-    wait_until(lambda: page.get_by_label("hold_s").input_value() == "1", 10, "hold_s = 1")
+    page.get_by_label("Hold (s)").fill("1")
+    page.get_by_label("Hold (s)").press("Enter")
+    wait_until(lambda: page.get_by_label("Hold (s)").input_value() == "1", 10, "hold_s = 1")
     n = len(gcs.station.store.entries())
     page.get_by_role("button", name="Add profile").click()
     wait_until(lambda: len(gcs.station.store.entries()) == n + 1, 15, "the profile")
+    added = gcs.station.store.entries()[-1]
     page.get_by_role("button", name="Use for flight").click()
-    wait_until(lambda: gcs.station.store.selected is not None, 15, "the selection")
-    assert gcs.station.store.selected.params["hold_s"] == 1.0
+    store = gcs.station.store
+    wait_until(lambda: store.selected is added, 15, "the selection")  # not the default
+    assert store.selected is not None and store.selected.params["hold_s"] == 1.0
 
 
 def arm_and_start(page: Any, gcs: GcsServer) -> None:

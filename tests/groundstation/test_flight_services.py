@@ -13,6 +13,7 @@ from flight.errors import SafetyError
 from groundstation.services.controller_host import ControllerChoice, controller_options
 from groundstation.services.errors import ActionRefused
 from groundstation.services.station import Station, StationConfig
+from groundstation.services.trajectories import TrajectoryStore
 
 pytestmark = pytest.mark.slow
 
@@ -52,10 +53,15 @@ def test_health_and_telemetry_of_the_simulated_vehicle(station: Station) -> None
 def test_arming_needs_confirmation_trajectory_and_no_flight(station: Station) -> None:
     host = station.host
     wait_until(lambda: station.connection.health().prearm_ok, 10.0, "pre-arm ok")
+    # the built-in hover profile is selected from the start
+    default = station.store.selected
+    assert default is not None and default.name == "hover" and default.params == {}
+    store, host.store = host.store, TrajectoryStore()  # nothing loaded at all
     check = host.arm_check()
     assert not check.ok and "no trajectory selected" in check.problems
     with pytest.raises(ActionRefused, match="no trajectory selected"):
         host.arm(confirmed=True)
+    host.store = store
     _select_short_hover(station)
     with pytest.raises(SafetyError, match="explicit confirmation"):
         host.arm(confirmed=False)
@@ -113,3 +119,25 @@ def test_emergency_stop_mid_flight_disarms(station: Station) -> None:
     wait_until(lambda: not station.connection.health().armed, 5.0, "the vehicle to disarm")
     wait_until(lambda: station.host.status().state == "ABORTED", 5.0, "the runner to abort")
     assert "EMERGENCY STOP" in station.host.status().reason
+
+
+def test_run_follows_a_vehicle_that_disarmed_itself_before_start(station: Station) -> None:
+    """Armed, Start not pressed: the vehicle disarms itself (COM_DISARM_PRFLT); the run ends
+    (zero, disarm) instead of staying ARMED, and the next Arm is accepted."""
+    host = station.host
+    station.connection.vehicle.set_param("COM_DISARM_PRFLT", 2.0)
+    _select_short_hover(station)
+    host.choose(ControllerChoice("baseline", "default"))
+    host.arm(confirmed=True)
+    assert host.status().state == "ARMED"
+    wait_until(lambda: not station.connection.health().armed, 10.0, "the vehicle to disarm itself")
+    wait_until(
+        lambda: host.status().state != "ARMED", 5.0, lambda: f"the run to end: {host.status()}"
+    )
+    s = host.status()
+    assert s.state == "ABORTED" and "disarmed itself" in s.reason, s
+    wait_until(lambda: host.arm_check().ok, 10.0, lambda: f"arming allowed: {host.arm_check()}")
+    host.arm(confirmed=True)
+    assert station.connection.health().armed and host.status().state == "ARMED"
+    host.stop()
+    wait_until(lambda: not station.connection.health().armed, 5.0, "disarmed after stop")

@@ -146,6 +146,6 @@ def test_run_state_follows_a_vehicle_that_disarmed_itself(page: Any, gcs: GcsSer
             wait_until(lambda: "Armed: no" in strip(page), 10, lambda: strip(page))
         assert gcs.station.connection.health().armed  # the second Arm was accepted
     finally:
-        page.get_by_role("button", name="Stop").click()
+        page.get_by_role("button", name="Stop", exact=True).click()
         wait_until(lambda: not gcs.station.connection.health().armed, 10, "disarmed after Stop")
         vehicle.set_param("COM_DISARM_PRFLT", 10.0)

@@ -63,7 +63,7 @@ def status_strip_text(view: object, run_state: str, estop_at_s: float | None) ->
         if estop_at_s is None
         else "**pressed** at " + time.strftime("%H:%M:%S", time.localtime(estop_at_s))
     )
-    parts += [f"**Run:** {run_state}", f"**Battery:** {battery}", f"**E-STOP:** {estop}"]
+    parts += [f"**Run state:** {run_state}", f"**Battery:** {battery}", f"**E-STOP:** {estop}"]
     return " · ".join(parts)
 
 

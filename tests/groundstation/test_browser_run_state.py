@@ -66,7 +66,14 @@ def test_status_strip_is_on_every_tab(page: Any, gcs: GcsServer) -> None:
         page.get_by_role("tab", name=tab).click()
         text = strip(page)
         assert page.locator("p", has_text="E-STOP:").first.is_visible(), tab
-        for part in ("Link: ok", "Armed: no", "Mode:", "Run: NO RUN", "Battery:", "E-STOP: ready"):
+        for part in (
+            "Link: ok",
+            "Armed: no",
+            "Mode:",
+            "Run state: NO RUN",
+            "Battery:",
+            "E-STOP: ready",
+        ):
             assert part in text, (tab, part, text)
         assert " V " in text, text  # the battery voltage of the simulated 6S pack
 
@@ -102,7 +109,7 @@ def test_fly_in_four_clicks_after_taking_control(page: Any, gcs: GcsServer) -> N
         lambda: f"the runner to fly: {host.status()}",
     )
     assert host.status().state == "RUNNING", host.status().reason
-    wait_until(lambda: "Run: RUNNING" in strip(page), 10, lambda: strip(page))
+    wait_until(lambda: "Run state: RUNNING" in strip(page), 10, lambda: strip(page))
     page.get_by_role("button", name="Land").click()
     wait_until(
         lambda: host.status().state in ("DISARMED", "ABORTED"),

@@ -27,12 +27,12 @@ def view(**changes: object) -> HealthView:
 def test_strip_names_link_armed_mode_run_battery_and_estop() -> None:
     text = status_strip_text(view(), "NO RUN", None)
     assert text == (
-        "**Link:** ok 100 % · **Armed:** no · **Mode:** HOLD · **Run:** NO RUN · "
+        "**Link:** ok 100 % · **Armed:** no · **Mode:** HOLD · **Run state:** NO RUN · "
         "**Battery:** 24.3 V 87 % · **E-STOP:** ready"
     )
     armed = status_strip_text(view(armed=True, mode="OFFBOARD"), "RUNNING", 0.0)
     assert "**Armed:** **ARMED**" in armed and "**Mode:** OFFBOARD" in armed
-    assert "**Run:** RUNNING" in armed and "**E-STOP:** **pressed** at " in armed
+    assert "**Run state:** RUNNING" in armed and "**E-STOP:** **pressed** at " in armed
 
 
 def test_strip_shows_a_stale_or_missing_link() -> None:

@@ -618,6 +618,9 @@ def main() -> int:
     result["targets"] = {
         "mib_per_s_to_one_browser_max": 0.5,
         "click_to_command_on_link_ms_max": 100,
+        "hover_flights_watchdog_aborts_max": 0,
+        "hover_flights_tick_lateness_ms_p99_max": 5.0,
+        "charts_loads_with_a_blank_chart_max": 0,
     }
     if args.json:
         print(json.dumps(result))

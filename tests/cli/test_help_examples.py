@@ -46,9 +46,10 @@ TIMEOUT_S = 900.0
 SHORTER: list[tuple[str, str]] = [
     (r"^qrbp gcs\b", "--exit-after 4"),
     (r"^qrbp sim\b(?!.*--duration)", "--duration 4"),
-    (r"^qrbp bench (characterize|thrust|mx|my|mz)\b.*--fast",
-     "--thrust-u1 0.2,0.5,0.8 --moment-u1 0.5 --u2=-0.2,0,0.2 --u3=-0.2,0,0.2 --u4=-0.2,0,0.2 "
-     "--directions up --no-plots"),
+    (r"^qrbp bench (characterize|thrust|mx|my|mz)\b",
+     "--settle 0.1 --average 0.1 --directions up --thrust-u1 0.2,0.3,0.4,0.5,0.6,0.8 "
+     "--moment-u1 0.5 --u2=-0.4,-0.2,0,0.2,0.4 --u3=-0.4,-0.2,0,0.2,0.4 "
+     "--u4=-0.3,-0.15,0,0.15,0.3"),
     (r"^qrbp bench fixture (?!compare|--help|.*--dry-run)", "--duration 1"),
     (r"^qrbp plan bench-paths\b", "--repeats 1 --obstacles 2"),
     (r"^qrbp plan bench-octree\b", "--maps 1 --repeats 1"),
@@ -131,7 +132,7 @@ def isolate(command: str) -> str:
     ports = {p: free_port() for p in set(re.findall(r":(14540|14550|14560|29536)\b", command))}
     for old, new in ports.items():
         command = re.sub(rf":{old}\b", f":{new}", command)
-    if "qrbp sim" in command and "--connect" not in command.split("&")[0] and ports:
+    if "qrbp sim" in command and "--connect" not in command.split("&")[0] and "14540" in ports:
         # `qrbp sim` sends to 127.0.0.1:14540 by default: to the moved port instead
         command = re.sub(
             r"^qrbp sim\b", f"qrbp sim --connect udpout:127.0.0.1:{ports['14540']}", command
@@ -143,16 +144,32 @@ def isolate(command: str) -> str:
 
 
 def shortened(command: str) -> str:
-    """The example as it runs: each process of it with :data:`SHORTER`'s arguments."""
-    parts = []
-    for part in re.split(r"\s*&\s+", command):
-        for pattern, replacement in REPLACE:
-            part = re.sub(pattern, replacement, part)
-        for pattern, extra in SHORTER:
-            if re.search(pattern, part):
-                part = f"{part} {extra}"
-        parts.append(part)
-    return isolate(" & ".join(parts))
+    """The example as it runs: the last (foreground) process with :data:`SHORTER`'s arguments;
+    a background process runs until the example ends (bash's EXIT trap stops it)."""
+    *background, last = re.split(r"\s*&\s+", command)
+    for pattern, replacement in REPLACE:
+        last = re.sub(pattern, replacement, last)
+    for pattern, extra in SHORTER:
+        if re.search(pattern, last):
+            last = f"{last} {extra}"
+    return isolate(" & ".join([*background, last]))
+
+
+READY = "Ctrl-C to stop"
+"""What ``qrbp sim`` prints once it serves: the foreground process of an example starts then."""
+
+
+def script_of(line: str) -> str:
+    """bash lines of an example: a background process, a wait until it is ready, the rest."""
+    *background, last = re.split(r"\s*&\s+", line)
+    lines = []
+    for i, part in enumerate(background):
+        lines += [
+            f"{part} 2> .background-{i}.err &",
+            f"for _ in $(seq 1200); do grep -q {shlex.quote(READY)} .background-{i}.err "
+            "2>/dev/null && break; sleep 0.5; done",
+        ]
+    return "\n".join([*lines, last])
 
 
 def test_every_help_text_with_examples_is_found() -> None:
@@ -169,7 +186,9 @@ def test_the_short_run_of_an_example_keeps_its_options() -> None:
     line = shortened("qrbp sim --dds-domain 7 & qrbp fly --connect dds:7 --arm")
     sim, fly = line.split(" & ")
     domain = re.search(r"--dds-domain (\d+)", sim).group(1)  # type: ignore[union-attr]
-    assert sim.endswith("--duration 4") and fly == f"qrbp fly --connect dds:{domain} --arm"
+    assert sim == f"qrbp sim --dds-domain {domain}"
+    assert fly == f"qrbp fly --connect dds:{domain} --arm"
+    assert "--duration 4" in shortened("qrbp sim --lockstep")
     assert "14540" not in shortened("qrbp gcs --connect udpin:0.0.0.0:14540")
     assert shortened("qrbp simulate --monte-carlo 100 --json") == (
         "qrbp simulate --monte-carlo 2 --json"
@@ -196,9 +215,9 @@ def run_example(command: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     script = (
         f'qrbp() {{ {shlex.quote(sys.executable)} -m qrbp "$@"; }}\n'
         "trap 'kill $(jobs -p) 2>/dev/null' EXIT\n"
-        f"{command}\n"
+        f"{script_of(command)}\n"
     )
-    env = {**os.environ, "QRBP_CRASH_DIR": str(cwd / ".crashes")}
+    env = {**os.environ, "QRBP_CRASH_DIR": str(cwd / ".crashes"), "TQDM_DISABLE": "1"}
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
     return subprocess.run(
         ["bash", "-c", script], cwd=cwd, env=env, capture_output=True, text=True,
@@ -207,6 +226,7 @@ def run_example(command: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(4 * TIMEOUT_S)
 @pytest.mark.parametrize("group", list(GROUPS))
 def test_every_example_runs(group: str, tmp_path: Path) -> None:
     (tmp_path / "tests").symlink_to(REPO / "tests")
@@ -225,6 +245,9 @@ def test_every_example_runs(group: str, tmp_path: Path) -> None:
         line = shortened(command)
         proc = run_example(line, tmp_path)
         if proc.returncode != 0 or "Traceback" in proc.stderr:
-            failures.append(f"{line}\n  exit {proc.returncode}: {proc.stderr[-1500:]}")
+            failures.append(
+                f"{line}\n  exit {proc.returncode}: {proc.stdout[-800:]}\n{proc.stderr[-1500:]}"
+            )
+            print(failures[-1], file=sys.stderr, flush=True)  # at once (a group runs minutes)
     assert not failures, f"{group}:\n" + "\n".join(failures)
     shutil.rmtree(tmp_path / ".crashes", ignore_errors=True)

@@ -74,7 +74,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         selected = None
     try:
         parser = build_parser(selected)
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # --help, --version, or a value refused (said in one line)
+            return exc.code if isinstance(exc.code, int) else 2
         func = getattr(args, "func", None)
         if func is None:
             parser.print_help()

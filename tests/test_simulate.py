@@ -126,7 +126,8 @@ def test_cli_refuses_bad_input_in_one_line(capsys: pytest.CaptureFixture[str]) -
     assert err.strip().count("\n") == 0 and "x.txt" in err and "Traceback" not in err
     assert main(["simulate", "--profile", "loop-the-loop", "--controller", "cascaded"]) == 2
     err = capsys.readouterr().err
-    assert "loop-the-loop" in err and "Traceback" not in err and err.startswith("qrbp: error:")
+    assert "loop-the-loop" in err and "Traceback" not in err
+    assert err.startswith("qrbp simulate: error: --profile loop-the-loop: expected one of")
 
 
 @pytest.mark.slow

@@ -204,9 +204,8 @@ def run_refused(
 
     monkeypatch.setattr(options.Parser, "parse_args", parse_or_fail)
     monkeypatch.setattr(cli, "build_parser", _cached_parser)
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    return exc.value.code, capsys.readouterr().err
+    code = main(argv)
+    return code, capsys.readouterr().err
 
 
 @pytest.mark.parametrize(

@@ -171,8 +171,7 @@ def test_the_fixture_help_states_the_protocols_own_amplitudes(
 ) -> None:
     from bench.fixtures.protocols import ProtocolConfig
 
-    with pytest.raises(SystemExit):
-        main(["bench", "fixture", "--help"])
+    assert main(["bench", "fixture", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
     cfg = ProtocolConfig()
     step, chirp, sine = (

@@ -15,8 +15,9 @@ so repository paths resolve; it must exit 0 without a traceback.
 
 Short durations: :data:`SHORTER` is the one table of changes made to an example before it runs
 (a stop time for servers, fewer Monte Carlo vehicles, coarser stand grids, a lower exploration
-target) and :func:`isolate` moves fixed ports and DDS domains to free ones on 127.0.0.1, so
-the examples can run beside other tests. Inputs an example names but no example writes come
+target, lockstep for ``qrbp fly`` on the in-process simulated vehicle) and :func:`isolate`
+moves fixed ports and DDS domains to free ones on 127.0.0.1, so the examples can run beside
+other tests. Inputs an example names but no example writes come
 from :data:`INPUTS`.
 """
 
@@ -45,6 +46,9 @@ TIMEOUT_S = 900.0
 #: (pattern, added arguments) per example, in order; each matching example gets the arguments
 SHORTER: list[tuple[str, str]] = [
     (r"^qrbp gcs\b", "--exit-after 4"),
+    # the in-process simulated vehicle paced by its answers: a loaded test machine cannot make
+    # the real-time loop's ticks late (the watchdog would rightly abort)
+    (r"^qrbp fly\b(?!.*--connect)(?!.*--lockstep)", "--lockstep"),
     (r"^qrbp sim\b(?!.*--duration)", "--duration 4"),
     (r"^qrbp bench (characterize|thrust|mx|my|mz)\b",
      "--settle 0.1 --average 0.1 --directions up --thrust-u1 0.2,0.3,0.4,0.5,0.6,0.8 "

@@ -216,13 +216,18 @@ def test_every_example_not_run_parses(group: str) -> None:
 
 
 def run_example(command: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    script = (
-        f'qrbp() {{ {shlex.quote(sys.executable)} -m qrbp "$@"; }}\n'
-        "trap 'kill $(jobs -p) 2>/dev/null' EXIT\n"
-        f"{script_of(command)}\n"
-    )
+    """``command`` through bash in ``cwd``; ``qrbp`` is a script that execs ``python -m qrbp``
+    (so a background job is the qrbp process itself, and the EXIT trap stops it)."""
+    bin_dir = cwd.parent / f"{cwd.name}-bin"
+    if not bin_dir.is_dir():
+        bin_dir.mkdir()
+        shim = bin_dir / "qrbp"
+        shim.write_text(f'#!/bin/sh\nexec {shlex.quote(sys.executable)} -m qrbp "$@"\n')
+        shim.chmod(0o755)
+    script = f"trap 'kill $(jobs -p) 2>/dev/null' EXIT\n{script_of(command)}\n"
     env = {**os.environ, "QRBP_CRASH_DIR": str(cwd / ".crashes"), "TQDM_DISABLE": "1"}
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+    env["PATH"] = os.pathsep.join([str(bin_dir), env["PATH"]])
     return subprocess.run(
         ["bash", "-c", script], cwd=cwd, env=env, capture_output=True, text=True,
         timeout=TIMEOUT_S, stdin=subprocess.DEVNULL,

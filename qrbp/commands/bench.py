@@ -38,7 +38,8 @@ examples:
   qrbp bench characterize --connect sim: --fast --out runs/a   full characterization, simulated
   qrbp bench characterize --connect sim: --fast --out runs/b --json   (sim: needs no --arm)
   qrbp bench characterize --connect sim: --fast --out runs/a --resume   continue an interrupted run
-  qrbp bench fit runs/a/run.mcap --out runs/a-refit        refit from a run log
+  qrbp bench fit runs/b/run.mcap --out runs/b-refit        refit from a run log
+  qrbp bench fit runs/a/journal.jsonl --out runs/a-refit   ... or from its journal (a resumed run)
   qrbp bench tare --can sim:                               zero the (simulated) cells
   qrbp bench calibrate r1-thrust --masses 0,0.2,0.5,1.0 --can sim:   known-weight calibration
   qrbp bench fixture --help                                attitude fixtures (Ch. 4.3)

@@ -580,7 +580,7 @@ class Name(Check):
         if self.path_suffix is not None and (
             text.endswith(self.path_suffix) or "/" in text or Path(text).exists()
         ):
-            return self.file(text) if self.file is not None else text
+            return str(self.file(text)) if self.file is not None else text  # names are text
         names = list(self.names())
         if text not in names:
             also = f", or a {self.path_suffix} file" if self.path_suffix else ""
@@ -717,6 +717,8 @@ class Parser(argparse.ArgumentParser):
                                                                                 or action.dest)  # fmt: skip
             value = arg_string if arg_string.strip() and " " not in arg_string else repr(arg_string)
             shown = name if err.names_value else f"{name} {value}"
+            if str(err).startswith(f"{name} "):  # the check named the option and value itself
+                raise argparse.ArgumentError(None, str(err)) from None
             raise argparse.ArgumentError(None, f"{shown}: {err}") from None
 
     def error(self, message: str) -> NoReturn:

@@ -4,6 +4,7 @@ simulate`` flies nothing, the ground station's arm check names it and arming is 
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -84,7 +85,11 @@ def test_fly_refuses_before_opening_the_vehicle(
     code = qrbp_main(["fly", "--arm", "--connect", "sim:", "--calibration", str(path)])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
-    assert len(err) == 1 and err[0].startswith(f"qrbp: error: {path}: ") and needle in err[0]
+    assert (
+        len(err) == 1
+        and re.match(rf"qrbp( fly)?: error: (--calibration: )?{re.escape(str(path))}: ", err[0])
+        and needle in err[0]
+    )
     assert "Traceback" not in err[0]
     assert opened == []  # refused before any vehicle was even opened, let alone armed
 

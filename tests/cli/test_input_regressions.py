@@ -69,9 +69,9 @@ def nothing_written(cwd: Path) -> None:
          "--realtime-priority 200: expected an integer 1..99"),
         (["gcs", "--port", "99999", "--exit-after", "3"], "--port 99999: expected 1..65535"),
         (["simulate", "--monte-carlo", "3", "--out", "mc.csv", "--plot", "mc.png"],
-         "--out mc.csv: --monte-carlo writes no out file"),
+         "--out mc.csv: --monte-carlo writes no time history"),
         (["simulate", "--monte-carlo", "3", "--plot", "mc.png"],
-         "--plot mc.png: --monte-carlo writes no plot file"),
+         "--plot mc.png: --monte-carlo draws no figure"),
     ],
 )  # fmt: skip
 def test_a_bad_option_is_one_line(

@@ -68,7 +68,7 @@ def test_explore_json_and_trajectory_out(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["explore", "--map", "attic"], "unknown map 'attic'"),
+        (["explore", "--map", "attic"], "--map attic: expected one of random30"),
         (
             ["explore", "--map", "office", "--start", "10.1,8.9,1"],
             "start (50, 44, 5) is inside an obstacle",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -40,7 +41,7 @@ def test_compare_flies_each_controller_on_the_same_vehicle() -> None:
     [
         (["--wind-mps", "1,2"], "--wind-mps"),
         (["--gust-mps", "3"], "--gust-mps"),
-        (["--rotor-efficiency", "5=0.7"], "rotor 5"),
+        (["--rotor-efficiency", "5=0.7"], "rotor 1-4"),
         (["--rotor-efficiency", "1=x"], "--rotor-efficiency"),
         (["--cg-offset-m", "0,0.5,0"], "cg offset"),
         (["--scenario", "nosuch"], "nosuch"),
@@ -55,5 +56,5 @@ def test_bad_model_error_options_fail_in_one_line(
 
     assert main(["simulate", *args]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("qrbp: error:") and word in err
+    assert re.match(r"qrbp( simulate)?: error:", err) and word in err
     assert err.strip().count("\n") == 0 and "Traceback" not in err

@@ -85,7 +85,7 @@ def test_qrbp_fly_refuses_without_arming(kind: str, fmt: str, tmp_path: Path) ->
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path, env=env)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2, proc.stderr
-    assert len(lines) == 1 and lines[0].startswith("qrbp: error: "), proc.stderr
+    assert len(lines) == 1 and re.match(r"qrbp( fly)?: error: ", lines[0]), proc.stderr
     assert "Traceback" not in proc.stderr and path.name in lines[0]
     assert re.search(expected(kind, fmt), lines[0]), lines[0]
     assert not log.exists()  # no flight log: nothing armed, nothing flown

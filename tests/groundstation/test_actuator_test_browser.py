@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from gcs_helpers import wait_until
+from gcs_helpers import open_page, serving, wait_until
 
 from groundstation.panels.app import GcsServer
 from groundstation.services.station import Station, StationConfig
@@ -24,27 +24,19 @@ def gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
     # a longer limit than the default 3 s, so a watcher's click on this loaded machine still
     # lands while the test runs (the page's duration field takes its maximum from the service)
     station.actuator_test.max_duration_s = 30.0
-    station.open_vehicle()
-    server = GcsServer(station, port=0)
-    try:
+    with serving(station) as server:
         yield server
-    finally:
-        server.close()
-        station.close()
 
 
-def open_page(browser: Any, gcs: GcsServer) -> Any:
-    p = browser.new_page(viewport={"width": 1280, "height": 900})
-    p.set_default_timeout(60_000)
-    p.goto(gcs.url)
-    p.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
+def actuators_page(browser: Any, gcs: GcsServer) -> Any:
+    p = open_page(browser, gcs.url, height=900)
     p.get_by_role("tab", name="Actuators").click()
     return p
 
 
 @pytest.fixture(scope="module")
 def page(browser: Any, gcs: GcsServer) -> Iterator[Any]:
-    p = open_page(browser, gcs)
+    p = actuators_page(browser, gcs)
     p.get_by_role("button", name="Take control").click()
     p.get_by_text("You hold control.").wait_for()
     p.get_by_label("Propellers are off").check()
@@ -116,7 +108,7 @@ def test_actuator_test_times_out_on_a_stand(page: Any, gcs: GcsServer) -> None:
 
 
 def test_only_the_holder_starts_and_anyone_stops(browser: Any, page: Any, gcs: GcsServer) -> None:
-    second = open_page(browser, gcs)
+    second = actuators_page(browser, gcs)
     try:
         holder = gcs.station.session.state().holder
         second_id = next(cid for cid in gcs.clients() if cid != holder)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from gcs_helpers import wait_until
+from gcs_helpers import open_page, serving, take_control, wait_until
 
 from groundstation.panels.app import GcsServer
 from groundstation.services.station import Station, StationConfig
@@ -21,18 +21,14 @@ pytestmark = pytest.mark.browser
 def gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
     """A ground station without a vehicle (uploads, ownership, rendering)."""
     station = Station(StationConfig(record_dir=tmp_path_factory.mktemp("flights")))
-    server = GcsServer(station, port=0)
-    try:
+    with serving(station, vehicle=False) as server:
         yield server
-    finally:
-        server.close()
-        station.close()
 
 
 @pytest.fixture(scope="module")
 def page(browser: Any, gcs: GcsServer) -> Iterator[Any]:
     """One browser tab reused by the tests of this module (each page load costs seconds)."""
-    p = open_page(browser, gcs)
+    p = open_page(browser, gcs.url)
     try:
         yield p
     finally:
@@ -44,19 +40,6 @@ def release_if_held(page: Any) -> None:
     if button.is_visible():
         button.click()
         page.get_by_role("button", name="Take control").wait_for()
-
-
-def open_page(browser: Any, server: GcsServer) -> Any:
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
-    page.set_default_timeout(60_000)  # software WebGL on a busy 2-core machine is slow
-    page.goto(server.url)
-    page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
-    return page
-
-
-def take_control(page: Any) -> None:
-    page.get_by_role("button", name="Take control").click()
-    page.get_by_text("You hold control.").wait_for(timeout=10_000)
 
 
 def open_tab(page: Any, name: str) -> None:
@@ -155,7 +138,7 @@ def test_second_browser_cannot_act_without_taking_control(
     browser: Any, page: Any, gcs: GcsServer
 ) -> None:
     first = page
-    second = open_page(browser, gcs)
+    second = open_page(browser, gcs.url)
     try:
         take_control(first)
         second.get_by_text("holds control; you are watching").wait_for(timeout=10_000)

@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from gcs_helpers import wait_until
-from test_browser import choose, open_page, open_tab, take_control
+from gcs_helpers import open_page, take_control, wait_until
+from test_browser import choose, open_tab
 
 from flight.control.calibration_file import default_calibration_path
 from groundstation.panels.app import GcsServer
@@ -45,7 +45,7 @@ def station(tmp_path: Path) -> Iterator[Station]:
 
 def test_picking_a_calibration_in_the_page(browser: Any, station: Station) -> None:
     server = GcsServer(station, port=0)
-    page = open_page(browser, server)
+    page = open_page(browser, server.url)
     try:
         take_control(page)
         open_tab(page, "Control")

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from gcs_helpers import wait_until
+from gcs_helpers import serving, wait_until
 
 from groundstation.panels.app import GcsServer
 from groundstation.services.station import Station, StationConfig
@@ -47,14 +47,8 @@ READ_CHARTS = """() => Object.values((window.__viserTestpoints || {}).uplots || 
 @pytest.fixture(scope="module")
 def gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
     """The embedded simulated vehicle streams its (disarmed) state: data arrives all the time."""
-    station = Station(StationConfig(record_dir=tmp_path_factory.mktemp("flights")))
-    station.open_vehicle()
-    server = GcsServer(station, port=0)
-    try:
+    with serving(Station(StationConfig(record_dir=tmp_path_factory.mktemp("flights")))) as server:
         yield server
-    finally:
-        server.close()
-        station.close()
 
 
 def blank_charts(charts: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -111,12 +105,8 @@ def test_no_chart_is_blank_over_many_page_loads(browser: Any, gcs: GcsServer) ->
 def quiet_gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
     """No vehicle: the test writes the history itself (two runs with a gap between them)."""
     station = Station(StationConfig(record_dir=tmp_path_factory.mktemp("flights")))
-    server = GcsServer(station, port=0)
-    try:
+    with serving(station, vehicle=False) as server:
         yield server
-    finally:
-        server.close()
-        station.close()
 
 
 #: Red (commanded) pixels per chart in the plotting-area columns of the given x values.

@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from gcs_helpers import wait_until
-from test_browser import choose, open_page, open_tab, take_control
+from gcs_helpers import open_page, take_control, wait_until
+from test_browser import choose, open_tab
 
 from flight.control.calibration_file import default_calibration_path
 from flight.runner.session import prepare_flight
@@ -40,7 +40,7 @@ def station(tmp_path: Path) -> Iterator[Station]:
 
 def test_the_page_choice_is_the_flight_choice(browser: Any, station: Station) -> None:
     server = GcsServer(station, port=0)
-    page = open_page(browser, server)
+    page = open_page(browser, server.url)
     try:
         take_control(page)
         open_tab(page, "Control")

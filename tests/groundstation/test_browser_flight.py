@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from gcs_helpers import wait_until
+from gcs_helpers import page_in_control, serving, wait_until
 
 from groundstation.panels.app import GcsServer
 from groundstation.services.station import Station, StationConfig
@@ -21,32 +21,17 @@ PLOT_CLIP = {"x": 830, "y": 330, "width": 440, "height": 220}  # the z chart (Fi
 
 @pytest.fixture(scope="module")
 def gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
-    station = Station(
-        StationConfig(
-            record_dir=tmp_path_factory.mktemp("flights"), controller="baseline", gain_set="default"
-        )
+    config = StationConfig(
+        record_dir=tmp_path_factory.mktemp("flights"), controller="baseline", gain_set="default"
     )
-    station.open_vehicle()
-    server = GcsServer(station, port=0)
-    try:
+    with serving(Station(config)) as server:
         yield server
-    finally:
-        server.close()
-        station.close()
 
 
 @pytest.fixture(scope="module")
 def page(browser: Any, gcs: GcsServer) -> Iterator[Any]:
-    p = browser.new_page(viewport={"width": 1280, "height": 800})
-    p.set_default_timeout(60_000)
-    p.goto(gcs.url)
-    p.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
-    p.get_by_role("button", name="Take control").click()
-    p.get_by_text("You hold control.").wait_for()
-    try:
+    with page_in_control(browser, gcs.url) as p:
         yield p
-    finally:
-        p.close()
 
 
 def gray(png: bytes) -> np.ndarray:

@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-from gcs_helpers import wait_until
+from gcs_helpers import open_page, serving, wait_until
 
 from groundstation.panels.app import GcsServer
 from groundstation.services.station import Station, StationConfig
@@ -20,29 +20,19 @@ TABS = ("Vehicle", "Trajectory", "Control", "Logs")
 
 @pytest.fixture(scope="module")
 def gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
-    station = Station(
-        StationConfig(
-            record_dir=tmp_path_factory.mktemp("flights"),
-            record=False,
-            controller="baseline",
-            gain_set="default",
-        )
+    config = StationConfig(
+        record_dir=tmp_path_factory.mktemp("flights"),
+        record=False,
+        controller="baseline",
+        gain_set="default",
     )
-    station.open_vehicle()
-    server = GcsServer(station, port=0)
-    try:
+    with serving(Station(config)) as server:
         yield server
-    finally:
-        server.close()
-        station.close()
 
 
 @pytest.fixture(scope="module")
 def page(browser: Any, gcs: GcsServer) -> Iterator[Any]:
-    p = browser.new_page(viewport={"width": 1280, "height": 800})
-    p.set_default_timeout(60_000)
-    p.goto(gcs.url)
-    p.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
+    p = open_page(browser, gcs.url)
     try:
         yield p
     finally:

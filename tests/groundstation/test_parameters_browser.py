@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from gcs_helpers import wait_until
+from gcs_helpers import page_in_control, serving, wait_until
 
 from groundstation.panels.app import GcsServer
 from groundstation.services.parameters import read_params_file
@@ -19,29 +19,16 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 @pytest.fixture(scope="module")
 def gcs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[GcsServer]:
-    station = Station(StationConfig(record_dir=tmp_path_factory.mktemp("flights"), stand="thrust"))
-    station.open_vehicle()
-    server = GcsServer(station, port=0)
-    try:
+    config = StationConfig(record_dir=tmp_path_factory.mktemp("flights"), stand="thrust")
+    with serving(Station(config)) as server:
         yield server
-    finally:
-        server.close()
-        station.close()
 
 
 @pytest.fixture(scope="module")
 def page(browser: Any, gcs: GcsServer) -> Iterator[Any]:
-    p = browser.new_page(viewport={"width": 1280, "height": 900})
-    p.set_default_timeout(60_000)
-    p.goto(gcs.url)
-    p.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
-    p.get_by_role("button", name="Take control").click()
-    p.get_by_text("You hold control.").wait_for()
-    p.get_by_role("tab", name="Parameters").click()
-    try:
+    with page_in_control(browser, gcs.url, height=900) as p:
+        p.get_by_role("tab", name="Parameters").click()
         yield p
-    finally:
-        p.close()
 
 
 def panel(gcs: GcsServer) -> Any:

@@ -41,7 +41,7 @@ examples:
   qrbp bench fit runs/b/run.mcap --out runs/b-refit        refit from a run log
   qrbp bench fit runs/a/journal.jsonl --out runs/a-refit   ... or from its journal (a resumed run)
   qrbp bench tare --can sim:                               zero the (simulated) cells
-  qrbp bench calibrate r1-thrust --masses 0,0.2,0.5,1.0 --can sim:   known-weight calibration
+  qrbp bench calibrate r1-thrust --masses 0,0.2,0.5,1.0 --can sim: --overwrite   known weights (the tare kept in history/)
   qrbp bench fixture --help                                attitude fixtures (Ch. 4.3)
   qrbp bench thrust --connect udpin:0.0.0.0:14540 --can socketcand:192.168.1.20:29536/can0 --arm   (hardware)
 

@@ -32,7 +32,7 @@ examples:
   qrbp sim &  qrbp fly --connect udpin:0.0.0.0:14540 --arm     a separate simulated vehicle
   qrbp fly --connect /dev/ttyACM0:921600          checks only; add --arm to fly (hardware)
   qrbp fly --arm --connect udpin:0.0.0.0:14540 --realtime-priority 50   SCHED_FIFO (hardware)
-  qrbp sim --dds-domain 7 &  qrbp fly --connect dds:7 --arm    PX4 v1.15 over uXRCE-DDS
+  qrbp sim --dds-domain 7 --lockstep &  qrbp fly --connect dds:7 --lockstep --arm   PX4 v1.15 over uXRCE-DDS
   qrbp fly --connect dds:0?ns=/px4_1 --setpoints motors --arm  direct motors (hardware)
 
 Examples marked (hardware) need a real vehicle. Without --arm the command connects, runs the pre-flight checks and stops: arming is always an

@@ -717,7 +717,8 @@ class Parser(argparse.ArgumentParser):
                                                                                 or action.dest)  # fmt: skip
             value = arg_string if arg_string.strip() and " " not in arg_string else repr(arg_string)
             shown = name if err.names_value else f"{name} {value}"
-            if str(err).startswith(f"{name} "):  # the check named the option and value itself
+            if str(err).startswith(f"{name} ") or (err.names_value and not action.option_strings):
+                # the check named the option and value itself, or the file a positional names
                 raise argparse.ArgumentError(None, str(err)) from None
             raise argparse.ArgumentError(None, f"{shown}: {err}") from None
 

@@ -36,15 +36,15 @@ examples:
   qrbp simulate --profile hover --json            # one JSON object: rms_m, status, ...
   qrbp simulate --mass-scale 1.14 --seed 3        # 14 % heavier than the controller believes
   qrbp simulate --stand pendulum --controller mrac --profile pendulum-balance
-  qrbp simulate --out run.mcap                    # MCAP log (Foxglove, qrbp log)
+  qrbp simulate --out hover.mcap                  # MCAP log (Foxglove, qrbp log)
   qrbp simulate --profile transition --plot tr.png  # Fig. 5.1-5.4-style plot of the states
   qrbp simulate --monte-carlo 100 --json          # 100 uncertain vehicles: fraction stable, RMS
   qrbp simulate --monte-carlo 1000 --workers 2 --rotor-efficiency 1=0.8  # on 2 processes
-  qrbp simulate --monte-carlo 1000 --cluster tcp://10.0.0.5:8786  # on a Dask cluster
+  qrbp simulate --monte-carlo 1000 --cluster tcp://10.0.0.5:8786  # on a Dask cluster (LAN)
   qrbp simulate --monte-carlo 1000 --resume       # continue the same study after an interrupt
   qrbp simulate --mass-scale 1 --inertia-scale 1 --aero-scale 1   # the controller's own model
   qrbp simulate --rotor-efficiency 1=0.75 --compare baseline,mrac  # rotor 1 at 75 %, both
-  qrbp simulate --cg-offset-m 0,0.02,0 --wind-mps 2,0,0          # CG 2 cm spanwise, 2 m/s wind
+  qrbp simulate --cg-offset-m 0,0.02,0 --wind-mps 1,0,0          # CG 2 cm spanwise, 1 m/s wind
   qrbp simulate --payload-drop-kg 0.4@7 --gust-mps 4@6           # release 0.4 kg at 7 s, gust
   qrbp simulate --scenario rotor1-70 --compare baseline,mrac --json  # a named case, 2 JSON lines
   qrbp simulate --suite uncertainty --plot suite.png              # every case, table + figure

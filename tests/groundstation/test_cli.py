@@ -54,7 +54,7 @@ def test_realtime_priority_out_of_range_is_refused_in_one_line() -> None:
     out = qrbp("--no-vehicle", "--realtime-priority", "150")
     assert out.returncode == 2
     assert out.stderr.strip().splitlines()[-1] == (
-        "qrbp gcs: error: argument --realtime-priority: expected an integer 1..99, got '150'"
+        "qrbp gcs: error: --realtime-priority 150: expected an integer 1..99"
     )
     assert "Traceback" not in out.stderr
 

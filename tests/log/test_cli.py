@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -138,5 +139,5 @@ def test_bad_files_give_one_line_error(data_dir: Path, small_mcap: Path, tmp_pat
         assert proc.returncode == 2, (kind, proc.stdout, err)
         assert "Traceback" not in proc.stderr, (kind, err)
         assert len(err.splitlines()) == 1, (kind, err)
-        assert err.startswith("qrbp: error: ") and path.name in err, (kind, err)
+        assert re.match(r"qrbp( log info)?: error: ", err) and path.name in err, (kind, err)
         assert proc.stdout == "", kind

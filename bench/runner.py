@@ -46,6 +46,7 @@ from bench.plans.base import (
     Settle,
     Step,
     Wait,
+    remaining_s,
     step_durations_s,
     step_to_json,
 )
@@ -244,6 +245,7 @@ class StandRunner:
                 self._restore(steps, start_idx)
             loop_wall0, loop_wait0 = time.perf_counter(), self._waiting_wall_s
             loop_poll0 = self._polling_wall_s
+            predicted_done_s = 0.0
             for i in range(start_idx, len(steps)):
                 if i in done:
                     continue
@@ -254,7 +256,10 @@ class StandRunner:
                 if result is not None:
                     results.append(result)
                     self._write_sample(i, result)
-                self._progress(i, len(steps), steps[i], sum(durations[i + 1 :]))
+                predicted_done_s += durations[i]
+                eta_s = remaining_s(predicted_done_s, time.perf_counter() - loop_wall0,
+                                    sum(durations[i + 1 :]))  # fmt: skip
+                self._progress(i, len(steps), steps[i], eta_s)
                 self._loop_wall_s = time.perf_counter() - loop_wall0
                 self._loop_wait_s = self._waiting_wall_s - loop_wait0
                 self._loop_poll_s = self._polling_wall_s - loop_poll0

@@ -169,6 +169,15 @@ def step_durations_s(
     return out
 
 
+def remaining_s(predicted_done_s: float, measured_done_s: float, predicted_left_s: float) -> float:
+    """Time left: the plan's predicted remainder scaled by how the steps done so far ran against
+    their prediction (a simulated stand in --fast mode runs many times faster than real time; a
+    real stand waiting on slow cells runs slower). The prediction alone before any step is done."""
+    if predicted_done_s <= 0.0 or measured_done_s <= 0.0:
+        return predicted_left_s
+    return predicted_left_s * measured_done_s / predicted_done_s
+
+
 def predict_duration_s(
     steps: Iterable[Step], slew_rate_per_s: float, prompt_estimate_s: float
 ) -> float:

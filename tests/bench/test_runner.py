@@ -17,6 +17,7 @@ from bench.devices.base import SensorFault, SensorStale
 from bench.fitting.geometry import arms_from_vehicle
 from bench.fitting.maps import deviation_from_thesis, fit_stand
 from bench.journal import Journal, read_journal
+from bench.plans.base import remaining_s, step_durations_s
 from bench.plans.stand import StandConfig, StandGrids, characterization_plan
 from bench.rig import load_rig
 from bench.runner import STAND_PARAMS, AutoOperator, RunnerConfig, StandRunner, journal_header
@@ -115,6 +116,32 @@ def test_small_characterization_completes_and_restores(session, tmp_path) -> Non
         d = fit.data[name]
         assert np.all(np.sign(d.quantity[d.u > 0]) == 1), name
         assert np.all(np.sign(d.quantity[d.u < 0]) == -1), name
+
+
+def test_eta_comes_from_measured_step_times_not_the_real_time_prediction(session, tmp_path) -> None:
+    """The simulated stand in fast mode runs far faster than the plan's real-time prediction: the
+    time left shown must follow the measured pace: the first estimate after a timed step is well
+    under the prediction."""
+    rig = rig_fast()
+    plan = characterization_plan(StandConfig(rig, SMALL))
+    durations = step_durations_s(plan.steps(), rig.slew_rate_per_s, rig.timing.prompt_estimate_s)
+    seen = []
+    t0 = time.perf_counter()
+    res = run(session, rig, plan, tmp_path / "j.jsonl", on_progress=seen.append)
+    wall_s = time.perf_counter() - t0
+    assert res.status == "completed", res.reason
+    predicted_s = sum(durations)
+    assert wall_s < 0.5 * predicted_s  # the premise: fast mode outruns real time
+    k = next(i for i in range(len(durations)) if sum(durations[: i + 1]) > 0)  # a timed step
+    first = seen[k]
+    assert first.eta_s < 0.5 * sum(durations[k + 1 :]), (first.eta_s, sum(durations[k + 1 :]))
+    assert seen[-1].eta_s == 0.0
+
+
+def test_remaining_time_scales_the_prediction_by_the_measured_pace() -> None:
+    assert remaining_s(0.0, 0.0, 100.0) == 100.0  # nothing done yet: the prediction
+    assert remaining_s(10.0, 1.0, 100.0) == pytest.approx(10.0)  # 10x faster than predicted
+    assert remaining_s(10.0, 20.0, 100.0) == pytest.approx(200.0)  # twice as slow
 
 
 def test_parameters_set_during_run(session, tmp_path) -> None:

@@ -79,7 +79,9 @@ class PreparedFlight:
     @property
     def warnings(self) -> tuple[str, ...]:
         """What the user is told before arming (the flight may go on)."""
-        return coverage_warnings(self.calibration, self.coverage)
+        return coverage_warnings(self.calibration, self.coverage) + setpoint_path_warnings(
+            self.request.vehicle_url, self.request.controller
+        )
 
     def open_recorder(self, path: Path) -> Any:
         """The flight log at ``path`` with this flight's metadata and attachments."""
@@ -105,6 +107,28 @@ class PreparedFlight:
             start=r.start,
             realtime_priority=r.realtime_priority,
         )
+
+
+def setpoint_path_warnings(vehicle_url: str, controller: str | None) -> tuple[str, ...]:
+    """A warning when U2..U4 go through PX4's control allocation (``dds:`` thrust-and-torque)
+    while the controller's maps were fitted through the thesis's Pixhawk mixer: the moment per
+    unit U then differs (docs/facts.md, "thrust-and-torque and the thesis maps")."""
+    from flight.link.urls import parse_url
+
+    try:
+        url = parse_url(vehicle_url)
+    except ConfigError:
+        return ()
+    if url.scheme != "dds" or url.options.get("setpoints", "thrust-torque") == "motors":
+        return ()
+    if not uses_calibration(controller):
+        return ()
+    return (
+        f"vehicle {vehicle_url}: thrust-and-torque setpoints go through PX4's control allocation, "
+        "not the Pixhawk mixer the calibration's U2..U4 maps were fitted through (on the "
+        "simulated vehicle 7.3x / 5.8x / 1.4x the moment per unit U); fly --setpoints motors, or "
+        "fit the maps on this path (docs/facts.md)",
+    )
 
 
 def coverage_warnings(cal: CalibrationFile | None, coverage: Coverage) -> tuple[str, ...]:

@@ -246,7 +246,6 @@ class SimVehicleServer:
         self._state_lock = threading.Lock()  # autopilot + streams, between loop and handlers
         self._est: StateEstimate | None = None
         self._motor_test: tuple[np.ndarray, float] | None = None  # (commands 0..1, until sim s)
-        self._stopped = np.zeros(len(np.asarray(simulator.motor_outputs())))  # disarmed outputs
         self._prev_vel = np.zeros(3)
         self._accel_frd = np.array([0.0, 0.0, -GRAVITY_M_S2])
         self._state_streams = _make_streams(tm.STATE_STREAMS_HZ, 0.0)
@@ -421,8 +420,6 @@ class SimVehicleServer:
         with self.lock:
             if test is not None:
                 self.simulator.set_motor_commands(test[0], dt_s)  # type: ignore[attr-defined]
-            elif not ap.armed:  # PX4 sends its disarmed output value: the motors stop
-                self.simulator.set_motor_commands(self._stopped, dt_s)  # type: ignore[attr-defined]
             else:
                 self.simulator.step(u, dt_s)
             est = self.simulator.estimate()

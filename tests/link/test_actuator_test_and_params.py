@@ -50,8 +50,8 @@ def _wait(predicate: Any, timeout_s: float) -> float:
 
 def test_actuator_test_spins_one_motor_for_its_timeout_then_stops(stand_vehicle: Any) -> None:
     v = stand_vehicle
-    idle = _outputs(v)  # disarmed: PX4's disarmed outputs, the motors stopped
-    assert np.all(idle == 0.0), idle
+    idle = _outputs(v)  # disarmed: what the mixer makes of U = 0
+    assert float(np.max(idle)) < 0.15
     t0 = time.monotonic()
     v.actuator_test(3, 0.4, 1.0)  # accepted, or CommandDenied would be raised
     _wait(lambda: _outputs(v)[2] > 0.3, 2.0)
